@@ -1,0 +1,2 @@
+"""Metrics, episode runner, parallel and Ray backends, reports (paper section 4)."""
+

@@ -1,0 +1,2 @@
+"""Detectors and captioners behind small protocols."""
+

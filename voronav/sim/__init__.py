@@ -1,0 +1,2 @@
+"""Built-in ObjectNav simulator: ProcTHOR houses, procedural generator, ray-cast renderer, environment, episodes."""
+

@@ -1,0 +1,2 @@
+"""Pictures: top-down maps, RVG overlays, trajectories and egocentric frames."""
+
