@@ -1,0 +1,298 @@
+"""ObjectNav episodes: sampling rules, the Habitat file layout, rotations, bad files."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from tests.sim.test_navgrid import box, door, rect_room, two_room_house, walls_around
+from voronav.sim.episodes import (
+    EpisodeConfig,
+    EpisodeDataset,
+    EpisodeFileError,
+    GoalDistanceCache,
+    build_goal_set,
+    distance_to_goal,
+    goals_key,
+    is_success,
+    load_episodes,
+    quaternion_to_yaw,
+    sample_episodes,
+    save_episodes,
+    yaw_to_quaternion,
+)
+from voronav.sim.house import House
+from voronav.sim.navgrid import field_value, geodesic_distance_field
+
+CFG = EpisodeConfig()
+CELL = CFG.navgrid.cell_m
+
+
+def goal_house(house_id: str = "test/house-a") -> House:
+    """Rooms a and b joined by a door, plus a closed room c (no door) holding the toilet.
+    a: bed and a TV on the wall above the robot; b: two chairs and a plant thinner than a cell."""
+    base = two_room_house(door(1.5, 2.5))
+    c = rect_room("c", 0.0, 3.5, 3.0, 6.0)
+    objects = [
+        box("bed", "Bed", 1.0, 1.5, 1.0, 2.0),
+        box("tv", "Television", 3.0, 2.95, 1.0, 0.1, sy=0.6, bottom=1.3),
+        box("chair-1", "Chair", 7.0, 2.5, 0.5, 0.5, sy=0.9),
+        box("chair-2", "ArmChair", 6.0, 0.5, 0.6, 0.6, sy=0.9, yaw_deg=30.0),
+        box("plant", "HousePlant", 5.0, 2.6, 0.04, 0.04, sy=0.4),
+        box("toilet", "Toilet", 1.5, 5.0, 0.4, 0.6),
+    ]
+    return House(house_id, base.rooms + [c], base.walls + walls_around(c), objects)
+
+
+def other_house() -> House:
+    room = rect_room("r", 0.0, 0.0, 5.0, 4.0)
+    return House("test/house-b", [room], walls_around(room), [box("sofa", "Sofa", 2.5, 3.4, 2.0, 0.8)])
+
+
+@pytest.fixture(scope="module")
+def house() -> House:
+    return goal_house()
+
+
+@pytest.fixture(scope="module")
+def dataset(house) -> EpisodeDataset:
+    return sample_episodes([house], per_house=30, seed=7)
+
+
+# ----------------------------------------------------------------------------- rotations
+
+
+@given(st.floats(-10.0, 10.0))
+def test_yaw_quaternion_round_trip_and_habitat_forward(yaw):
+    q = yaw_to_quaternion(yaw)
+    assert np.linalg.norm(q) == pytest.approx(1.0)
+    assert q[0] == q[2] == 0.0 and q[3] >= 0.0  # a turn about +y, canonical sign
+    back = quaternion_to_yaw(q)
+    assert -math.pi <= back < math.pi
+    assert math.cos(back - yaw) == pytest.approx(1.0) and math.sin(back - yaw) == pytest.approx(0.0, abs=1e-9)
+    # Habitat's forward axis -z turned by q is our forward (sin yaw, 0, cos yaw)
+    np.testing.assert_allclose(Rotation.from_quat(q).apply([0, 0, -1]), [math.sin(yaw), 0, math.cos(yaw)], atol=1e-9)
+    assert quaternion_to_yaw([-v for v in q]) == pytest.approx(back)  # q and -q are the same rotation
+
+
+def test_identity_rotation_faces_minus_z_and_bad_quaternions_fail():
+    assert quaternion_to_yaw([0, 0, 0, 1]) == pytest.approx(-math.pi)  # facing -z
+    assert yaw_to_quaternion(0.0) == pytest.approx((0.0, 1.0, 0.0, 0.0))
+    for bad in ([0, 0, 0, 0], [0, 0, 1], [math.nan, 0, 0, 1]):
+        with pytest.raises(ValueError, match="quaternion"):
+            quaternion_to_yaw(bad)
+    with pytest.raises(ValueError, match="straight up"):
+        quaternion_to_yaw(Rotation.from_euler("x", 90, degrees=True).as_quat())
+
+
+# ----------------------------------------------------------------------------- goals
+
+
+def test_view_points_are_navigable_and_near_the_object(house):
+    cache = GoalDistanceCache(CFG)
+    nav = cache.navgrid(house)
+    chairs = cache.goals(house, "chair")
+    assert [o.id for o in chairs.objects] == ["chair-1", "chair-2"]  # ArmChair counts as chair
+    for obj, mask in zip(chairs.objects, chairs.object_view_points):
+        assert mask.any() and not (mask & ~nav.navigable).any()
+        x, z = nav.frame.to_world(*np.nonzero(mask))
+        # distance to the footprint box (axis-aligned box for chair-1, a circumscribed bound for chair-2)
+        half = np.abs(obj.footprint() - obj.center[[0, 2]]).max(axis=0)
+        gap = np.hypot(np.maximum(np.abs(x - obj.center[0]) - half[0], 0), np.maximum(np.abs(z - obj.center[2]) - half[1], 0))
+        assert gap.max() <= CFG.view_point_radius_m + CELL
+    np.testing.assert_array_equal(chairs.view_points, np.any(chairs.object_view_points, axis=0))
+    # the wall-mounted TV and the tiny plant still have view points; a category absent from the house has none
+    assert cache.goals(house, "tv").view_points.any() and cache.goals(house, "plant").view_points.any()
+    assert cache.goals(house, "sofa").objects == [] and np.isinf(cache.goals(house, "sofa").distance).all()
+    assert cache.goals(house, "chair") is chairs  # cached
+    with pytest.raises(ValueError, match="unknown goal category"):
+        build_goal_set(house, nav, "fridge")
+
+
+def test_distance_to_goal_and_success_rule(house):
+    cache = GoalDistanceCache(CFG)
+    nav, beds = cache.navgrid(house), cache.goals(house, "bed")
+    rows, cols = np.nonzero(beds.view_points)
+    x, z = nav.frame.to_world(rows[0], cols[0])
+    assert distance_to_goal(beds, x, z) == 0.0 and is_success(beds, x, z, CFG)
+    field = beds.distance
+    for lo, hi, expected in ((0.0, CFG.success_distance_m, True), (0.15, 0.4, False)):
+        r, c = np.argwhere((field > lo) & (field <= hi))[0]
+        assert is_success(beds, *nav.frame.to_world(r, c), CFG) is expected
+    far = cache.distance_to_goal(house, "bed", 7.0, 1.5)
+    assert far == pytest.approx(distance_to_goal(beds, 7.0, 1.5)) and 4.0 < far < 8.0
+    assert distance_to_goal(beds, 1.5, 5.0) == math.inf  # the closed room
+    assert distance_to_goal(beds, -50.0, 0.0) == math.inf
+
+
+# ----------------------------------------------------------------------------- sampling
+
+
+def test_sampled_episodes_obey_the_rules(house, dataset):
+    cache = GoalDistanceCache(CFG)
+    nav = cache.navgrid(house)
+    largest = nav.largest_component()
+    assert len(dataset.episodes) == 30
+    assert len({e.episode_id for e in dataset.episodes}) == 30
+    categories = {e.object_category for e in dataset.episodes}
+    assert "toilet" not in categories and "sofa" not in categories  # unreachable / absent
+    assert len(categories) >= 3
+    for e in dataset.episodes:
+        x, y, z = e.start_position
+        assert y == 0.0 and nav.is_navigable(x, z) and largest[nav.frame.to_cell(x, z)]
+        assert CFG.min_geodesic_m <= e.geodesic_distance <= CFG.max_geodesic_m
+        goals = cache.goals(house, e.object_category)
+        assert e.geodesic_distance == pytest.approx(distance_to_goal(goals, x, z), abs=1e-4)
+        assert np.linalg.norm(e.start_rotation) == pytest.approx(1.0, abs=1e-5)
+        # closest goal: the object with the smallest geodesic distance of its own
+        own = {o.id: field_value(nav.frame, geodesic_distance_field(nav, m), x, z)
+               for o, m in zip(goals.objects, goals.object_view_points)}
+        assert own[e.closest_goal_object_id] == pytest.approx(min(own.values()), abs=CELL)
+        closest = next(o for o in goals.objects if o.id == e.closest_goal_object_id)
+        assert e.euclidean_distance == pytest.approx(math.hypot(closest.center[0] - x, closest.center[2] - z), abs=1e-3)
+        assert e.geodesic_distance >= e.euclidean_distance - CFG.view_point_radius_m - 0.5
+
+
+def test_goals_by_category_follow_habitat_layout(house, dataset):
+    keys = set(dataset.goals_by_category)
+    assert keys == {goals_key(house.id, c) for c in ("bed", "tv", "chair", "plant", "toilet")}
+    assert goals_key(house.id, "bed") == "house-a_bed"  # Habitat keys by the scene id's basename
+    for e in dataset.episodes:
+        assert e.goals_key in keys
+        assert e.closest_goal_object_id in {g.object_id for g in dataset.goals(e)}
+    stride = CFG.view_point_stride_cells
+    nav = GoalDistanceCache(CFG).navgrid(house)
+    for goals in dataset.goals_by_category.values():
+        for g in goals:
+            assert g.view_points
+            for v in g.view_points:
+                assert nav.is_navigable(v.position[0], v.position[2]) and v.position[1] == 0.0 and v.iou is None
+                # each view point faces the object
+                yaw = quaternion_to_yaw(v.rotation)
+                want = math.atan2(g.position[0] - v.position[0], g.position[2] - v.position[2])
+                assert math.cos(yaw - want) == pytest.approx(1.0, abs=1e-6)
+            if len(g.view_points) > 1:  # subsampled on a lattice of every stride-th cell
+                rows, cols = nav.frame.to_cell(*np.array([[v.position[0], v.position[2]] for v in g.view_points]).T)
+                assert (rows % stride == 0).all() and (cols % stride == 0).all()
+    d = dataset.to_dict()
+    assert d["episodes"][0]["goals"] == [] and set(d["episodes"][0]["info"]) == {
+        "geodesic_distance", "euclidean_distance", "closest_goal_object_id"}
+    assert d["category_to_task_category_id"]["chair"] == 0 and "category_to_scene_annotation_category_id" in d
+    assert d["voronav"]["seed"] == 7
+
+
+def test_sampling_is_deterministic_per_house(house, dataset):
+    assert sample_episodes([house], per_house=30, seed=7) == dataset
+    assert sample_episodes([house], per_house=30, seed=8).episodes != dataset.episodes
+    both = sample_episodes([other_house(), house], per_house=30, seed=7)
+    assert [e for e in both.episodes if e.scene_id == house.id] == list(dataset.episodes)
+    assert {e.scene_id for e in both.episodes} == {house.id, "test/house-b"}
+
+
+def test_houses_without_goals_and_bad_arguments(house):
+    room = rect_room("r", 0, 0, 3, 3)
+    empty = House("empty", [room], walls_around(room), [])
+    ds = sample_episodes([empty], per_house=5, seed=0)
+    assert ds.episodes == () and ds.goals_by_category == {}
+    with pytest.raises(ValueError, match="basename"):
+        sample_episodes([house, goal_house("other/house-a")], per_house=1, seed=0)
+    with pytest.raises(ValueError, match="different EpisodeConfig"):
+        sample_episodes([house], 1, 0, config=EpisodeConfig(min_geodesic_m=2.0), cache=GoalDistanceCache(CFG))
+    with pytest.raises(ValueError, match="min_geodesic_m"):
+        EpisodeConfig(min_geodesic_m=5.0, max_geodesic_m=1.0)
+
+
+def test_geodesic_bounds_are_respected(house):
+    cfg = EpisodeConfig(min_geodesic_m=3.0, max_geodesic_m=4.0)
+    ds = sample_episodes([house], per_house=15, seed=1, config=cfg)
+    assert ds.episodes and all(3.0 <= e.geodesic_distance <= 4.0 for e in ds.episodes)
+
+
+# ----------------------------------------------------------------------------- files
+
+
+@pytest.mark.parametrize("name", ["episodes.json.gz", "episodes.json"])
+def test_episode_file_round_trip(tmp_path, house, dataset, name):
+    path = save_episodes(dataset, tmp_path / name)
+    assert load_episodes(path) == dataset
+    assert load_episodes(path, houses=[house]) == dataset
+    first = path.read_bytes()
+    save_episodes(dataset, path)
+    assert path.read_bytes() == first  # no timestamp in the gzip header: same data, same bytes
+    text = gzip.decompress(first) if name.endswith(".gz") else first
+    assert json.loads(text)["episodes"][0]["scene_id"] == house.id
+
+
+def test_episode_file_naming_a_missing_house(tmp_path, dataset):
+    path = save_episodes(dataset, tmp_path / "e.json.gz")
+    with pytest.raises(EpisodeFileError) as err:
+        load_episodes(path, houses=[other_house()])
+    msg = str(err.value)
+    assert "e.json.gz" in msg and dataset.episodes[0].episode_id in msg and "test/house-a" in msg
+
+
+def test_damaged_episode_files(tmp_path, dataset):
+    path = save_episodes(dataset, tmp_path / "e.json.gz")
+    data = path.read_bytes()
+    cut = tmp_path / "cut.json.gz"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(EpisodeFileError, match=r"cut\.json\.gz.*(truncated|damaged)"):
+        load_episodes(cut)
+    plain = tmp_path / "plain.json.gz"
+    plain.write_text("{}")
+    with pytest.raises(EpisodeFileError, match="not gzip"):
+        load_episodes(plain)
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"episodes": [')
+    with pytest.raises(EpisodeFileError, match=r"broken\.json: not valid JSON"):
+        load_episodes(broken)
+    with pytest.raises(EpisodeFileError, match="cannot read"):
+        load_episodes(tmp_path / "absent.json.gz")
+    with pytest.raises(ValueError, match=r"\.json\.gz or \.json"):
+        save_episodes(dataset, tmp_path / "e.txt")
+
+
+@pytest.mark.parametrize(
+    "edit,where",
+    [
+        (lambda d: d["episodes"][1].pop("start_position"), r"episodes\[1\]\.start_position: missing"),
+        (lambda d: d["episodes"][0]["info"].update(geodesic_distance="far"), r"episodes\[0\]\.info\.geodesic_distance"),
+        (lambda d: d["episodes"][0].update(start_rotation=[0, 1, 0]), r"episodes\[0\]\.start_rotation: expected a list of 4"),
+        (lambda d: d.pop("goals_by_category"), "goals_by_category: missing"),
+        (lambda d: d["goals_by_category"].clear(), "no goals_by_category entry"),
+        (lambda d: d["goals_by_category"]["house-a_bed"][0]["view_points"][0].pop("agent_state"), r"view_points\[0\]\.agent_state"),
+        (lambda d: d.update(episodes={}), "episodes: expected a list"),
+        (lambda d: d.update(category_to_task_category_id={"bed": "one"}), "category_to_task_category_id"),
+    ],
+)
+def test_malformed_episode_files_name_the_field(tmp_path, dataset, edit, where):
+    d = dataset.to_dict()
+    edit(d)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(EpisodeFileError, match=r"bad\.json: .*" + where):
+        load_episodes(path)
+
+
+# ----------------------------------------------------------------------------- dev houses
+
+
+def test_every_dev_house_yields_an_episode(dev_houses_path):
+    from voronav.sim.categories import GOAL_CATEGORIES
+    from voronav.sim.sources import load_houses
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # houses naming assets outside the database
+        houses = load_houses(dev_houses_path)
+    ds = sample_episodes(houses, per_house=1, seed=0)
+    goal_types = {t for types in GOAL_CATEGORIES.values() for t in types}
+    with_goals = {h.id for h in houses if any(o.object_type in goal_types for o in h.objects)}
+    assert with_goals == {e.scene_id for e in ds.episodes}

@@ -1,0 +1,141 @@
+"""The ``voronav`` command. Each subcommand parses its arguments here and calls one
+function of the package that does the work; nothing below reads a global namespace."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _parse_rc(text: str) -> tuple[int, int]:
+    try:
+        row, col = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--agent expects ROW,COL (two integers), got {text!r}") from None
+    return row, col
+
+
+def _cmd_episodes(args: argparse.Namespace) -> int:
+    from voronav.settings import load_settings
+    from voronav.sim.episodes import sample_episodes, save_episodes
+    from voronav.sim.sources import load_houses
+
+    settings = load_settings(args.config, args.set)
+    houses = load_houses(args.houses)
+    dataset = sample_episodes(houses, args.per_house, args.seed, settings.episodes, settings.navgrid)
+    save_episodes(dataset, args.out)
+    print(f"wrote {len(dataset.episodes)} episodes from {len(houses)} houses to {args.out}")
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from voronav.settings import load_settings
+    from voronav.viz.house_plot import write_house_pictures
+
+    settings = load_settings(args.config, args.set)
+    paths = write_house_pictures(args.houses, Path(args.out), settings, episodes=args.episodes, limit=args.limit, seed=args.seed)
+    for p in paths:
+        print(p)
+    return 0
+
+
+def _cmd_rvg(args: argparse.Namespace) -> int:
+    from voronav.graph.command import rvg_command
+
+    result = rvg_command(args.map, args.agent, cell_m=args.cell_size, out=args.out)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        n_expl = sum(1 for n in result["nodes"] if n["exploratory"])
+        print(f"{len(result['nodes'])} nodes ({n_expl} exploratory), {len(result['edges'])} edges, "
+              f"{len(result['exploratory_paths'])} exploratory paths")
+        if args.out:
+            print(f"picture: {args.out}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from voronav.bench import run_bench
+    from voronav.settings import load_settings
+
+    settings = load_settings(args.config, args.set)
+    result = run_bench(settings, houses=args.houses, repeats=args.repeats)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for key, value in result.items():
+            print(f"{key:>20}: {value}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="voronav", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def with_config(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+        p.add_argument("--config", help="YAML settings file (see `voronav config`)")
+        p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                       help="override one setting, e.g. --set camera.width=160 (repeatable)")
+        return p
+
+    p = with_config(sub.add_parser("episodes", help="sample ObjectNav episodes (Habitat layout) from houses"))
+    p.add_argument("houses", help="house .json, directory, split .jsonl.gz, or generated:N[:SEED]")
+    p.add_argument("--per-house", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="output EPISODES.json.gz")
+    p.set_defaults(func=_cmd_episodes)
+
+    p = with_config(sub.add_parser("show", help="top-down picture of houses and the first RGB/depth/semantic frames"))
+    p.add_argument("houses", help="house .json, directory, split .jsonl.gz, or generated:N[:SEED]")
+    p.add_argument("--out", default="out/show", help="output directory for PNGs")
+    p.add_argument("--episodes", help="episode file to take the start and goals from (default: sample one)")
+    p.add_argument("--limit", type=int, default=1, help="number of houses to draw")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_show)
+
+    p = sub.add_parser("rvg", help="extract the Reduced Voronoi Graph of an occupancy map .npy")
+    p.add_argument("map", help="2D integer .npy: 0 unexplored, 1 free, 2 obstacle; row 0 at the top")
+    p.add_argument("--agent", type=_parse_rc, required=True, metavar="ROW,COL")
+    p.add_argument("--cell-size", type=float, default=0.05, help="metres per cell")
+    p.add_argument("--out", help="write a PNG picture here")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_rvg)
+
+    p = with_config(sub.add_parser("bench", help="median milliseconds per pipeline stage"))
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--houses", default=None, help="house source for the benchmark (default: a generated house)")
+    p.add_argument("--repeats", type=int, default=30)
+    p.set_defaults(func=_cmd_bench)
+
+    p = with_config(sub.add_parser("config", help="print the effective settings as YAML"))
+    p.set_defaults(func=_cmd_config)
+    return parser
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    import yaml
+
+    from voronav.config import to_dict
+    from voronav.settings import load_settings
+
+    print(yaml.safe_dump(to_dict(load_settings(args.config, args.set)), sort_keys=False), end="")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    from voronav.config import ConfigError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, FileNotFoundError, ValueError, KeyError) as exc:
+        # Input errors are the user's to fix: one clear line, no traceback.
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"voronav {args.command}: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

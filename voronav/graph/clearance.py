@@ -1,0 +1,42 @@
+"""Distances from skeleton cells to the free-space boundary: walls and frontier.
+
+Only the few graph nodes need them, so instead of a full distance transform the boundary
+cells are put in k-d trees and queried per node.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage as ndi
+from scipy.spatial import cKDTree
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class Surroundings:
+    """Boundary cells of a free-space mask and of its frontier, as k-d trees (None when empty)."""
+
+    boundary: cKDTree | None  # non-free cells 8-adjacent to free space
+    frontier: cKDTree | None  # frontier cells (unexplored, bordering free space)
+
+    @staticmethod
+    def build(free: np.ndarray, frontier: np.ndarray) -> "Surroundings":
+        """From free space and frontier masks (h, w) bool."""
+        border = ndi.binary_dilation(free, structure=_EIGHT) & ~free
+        b, f = np.argwhere(border), np.argwhere(frontier)
+        return Surroundings(cKDTree(b) if len(b) else None, cKDTree(f) if len(f) else None)
+
+    def clearance(self, rc: np.ndarray) -> np.ndarray:
+        """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest non-free cell (inf if none)."""
+        if self.boundary is None:
+            return np.full(len(rc), np.inf)
+        return self.boundary.query(rc)[0]
+
+    def frontier_distance(self, rc: np.ndarray) -> np.ndarray:
+        """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest frontier cell (inf if none)."""
+        if self.frontier is None:
+            return np.full(len(rc), np.inf)
+        return self.frontier.query(rc)[0]

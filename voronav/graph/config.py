@@ -1,0 +1,54 @@
+"""Settings of the Reduced Voronoi Graph extraction (paper 3.3, appendix A.1). Lengths in metres."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RVGConfig:
+    """Thresholds of free-space cleaning, graph reduction and node roles, in metres (areas in m^2).
+
+    Every threshold is converted to cells with ``cell_m`` at the point of use, so the same
+    settings hold at any map resolution. The graph is computed on work cells of
+    ``work_factor`` x ``work_factor`` map cells (10 cm by default: the GVD's topology does
+    not need 5 cm, and thinning costs grow with the cell count times the room width in
+    cells); a work cell is free only if all its map cells are, an obstacle if any is.
+    """
+
+    cell_m: float = 0.05  # size of one map cell
+    work_cell_m: float = 0.1  # the graph is computed on cells about this big (a whole multiple of cell_m)
+    crop_margin_m: float = 0.25  # margin around the explored bounding box worked on
+    hole_area_m2: float = 0.05  # holes (unexplored or obstacle specks) smaller than this inside free space are filled
+    smooth_radius_m: float = 0.1  # disk radius of the morphological opening that smooths the boundary
+    min_component_m2: float = 0.25  # free components smaller than this are specks: never snapped to
+    agent_snap_m: float = 0.5  # an agent outside free space is moved to the nearest free cell within this
+    merge_dist_m: float = 0.5  # two non-terminal nodes joined by an edge shorter than this become one
+    prune_length_m: float = 0.75  # a dead end reaching less than this beyond its junction's clearance is pruned
+    frontier_dist_m: float = 0.3  # an end node is exploratory if unexplored space lies within clearance + this
+    min_frontier_m: float = 0.2  # frontier fragments with fewer cells than this length are ignored
+
+    def __post_init__(self) -> None:
+        if not (self.cell_m > 0 and math.isfinite(self.cell_m)):
+            raise ValueError(f"RVGConfig.cell_m: expected a positive cell size in metres, got {self.cell_m!r}")
+        for name in (
+            "work_cell_m", "crop_margin_m", "hole_area_m2", "smooth_radius_m", "min_component_m2", "agent_snap_m",
+            "merge_dist_m", "prune_length_m", "frontier_dist_m", "min_frontier_m",
+        ):
+            value = getattr(self, name)
+            if not (value >= 0 and math.isfinite(value)):
+                raise ValueError(f"RVGConfig.{name}: expected a finite value >= 0, got {value!r}")
+
+    @property
+    def work_factor(self) -> int:
+        """Map cells per side of one work cell: round(work_cell_m / cell_m), at least 1."""
+        return max(1, int(round(self.work_cell_m / self.cell_m)))
+
+    def cells(self, metres: float) -> float:
+        """A length in metres as a (fractional) number of cells."""
+        return metres / self.cell_m
+
+    def area_cells(self, square_metres: float) -> int:
+        """An area in m^2 as a whole number of cells."""
+        return int(round(square_metres / self.cell_m**2))

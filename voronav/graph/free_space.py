@@ -1,0 +1,143 @@
+"""Free space of an occupancy map, cleaned as in appendix A.1, and the crop it is worked on.
+
+Free space = explored minus obstacles. It is cleaned in four steps: small holes (unexplored
+or obstacle specks enclosed by free space) are filled; the component the agent stands in is
+kept (specks smaller than ``min_component_m2`` are never chosen); its boundary is smoothed
+by a morphological opening, which also cuts slivers and passages narrower than the disk;
+and the component of the agent is kept again. The frontier is the set of unexplored,
+non-obstacle cells bordering the agent's (unsmoothed) free region, so a free-space edge
+against an obstacle is a wall and an edge against unexplored space is a frontier.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage as ndi
+from skimage.morphology import disk, remove_small_holes
+
+from voronav.graph.config import RVGConfig
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class Crop:
+    """Window ``[row0, row0 + rows) x [col0, col0 + cols)`` of a full map, in cells."""
+
+    row0: int
+    col0: int
+    rows: int
+    cols: int
+
+    @property
+    def slices(self) -> tuple[slice, slice]:
+        return slice(self.row0, self.row0 + self.rows), slice(self.col0, self.col0 + self.cols)
+
+    @property
+    def origin(self) -> np.ndarray:
+        """(2,) int: the full-map cell of the crop's cell (0, 0)."""
+        return np.array([self.row0, self.col0])
+
+
+def explored_crop(explored: np.ndarray, agent_rc: tuple[int, int], margin_cells: int) -> Crop | None:
+    """Bounding box of the explored cells and the agent's cell, grown by ``margin_cells`` and
+    clipped to the map; None when nothing is explored.
+
+    explored: (H, W) bool. agent_rc: (row, col) cell, may lie outside the map (then ignored).
+    """
+    rows = np.flatnonzero(explored.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(explored.any(axis=0))
+    r_lo, r_hi, c_lo, c_hi = rows[0], rows[-1], cols[0], cols[-1]
+    h, w = explored.shape
+    ar, ac = agent_rc
+    if 0 <= ar < h and 0 <= ac < w:
+        r_lo, r_hi, c_lo, c_hi = min(r_lo, ar), max(r_hi, ar), min(c_lo, ac), max(c_hi, ac)
+    r0, c0 = max(int(r_lo) - margin_cells, 0), max(int(c_lo) - margin_cells, 0)
+    r1, c1 = min(int(r_hi) + margin_cells + 1, h), min(int(c_hi) + margin_cells + 1, w)
+    return Crop(r0, c0, r1 - r0, c1 - c0)
+
+
+@dataclass(frozen=True)
+class FreeSpace:
+    """Cleaned free space around the agent, all arrays in the coordinates of the arrays given.
+
+    free: (h, w) bool, the smoothed component the agent stands in (all False when none).
+    frontier: (h, w) bool, unexplored non-obstacle cells bordering the agent's free region,
+        fragments shorter than ``min_frontier_m`` dropped.
+    agent_rc: the agent's cell, moved onto ``free`` when it stood outside; None when no
+        free component lies within ``agent_snap_m``.
+    """
+
+    free: np.ndarray
+    frontier: np.ndarray
+    agent_rc: tuple[int, int] | None
+
+
+def _snap(candidates: np.ndarray, rc: tuple[int, int], radius_cells: float) -> tuple[int, int] | None:
+    """Nearest True cell of ``candidates`` (h, w) to ``rc`` within ``radius_cells``; ties go to
+    the first in raster order. ``rc`` may lie outside the array."""
+    h, w = candidates.shape
+    r, c = rc
+    if 0 <= r < h and 0 <= c < w and candidates[r, c]:
+        return int(r), int(c)
+    reach = int(np.ceil(radius_cells))
+    r0, c0 = max(r - reach, 0), max(c - reach, 0)
+    window = candidates[r0 : max(r + reach + 1, 0), c0 : max(c + reach + 1, 0)]
+    cells = np.argwhere(window)
+    if cells.size == 0:
+        return None
+    d2 = (cells[:, 0] + r0 - r) ** 2 + (cells[:, 1] + c0 - c) ** 2
+    best = int(np.argmin(d2))
+    if d2[best] > radius_cells**2:
+        return None
+    return int(cells[best, 0] + r0), int(cells[best, 1] + c0)
+
+
+def _component_at(mask: np.ndarray, rc: tuple[int, int], radius_cells: float, min_cells: int):
+    """The 4-connected component of ``mask`` holding ``rc`` (or the nearest one of at least
+    ``min_cells`` cells within ``radius_cells``), and the cell chosen; (None, None) if none."""
+    labels, n = ndi.label(mask)
+    if n == 0:
+        return None, None
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    big = sizes[labels] >= max(min_cells, 1)
+    r, c = rc
+    h, w = mask.shape
+    # The agent's own component counts even when it is small: it stands there.
+    own = 0 <= r < h and 0 <= c < w and mask[r, c]
+    cell = (int(r), int(c)) if own else _snap(big, rc, radius_cells)
+    if cell is None:
+        return None, None
+    return labels == labels[cell], cell
+
+
+def free_space(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, int], config: RVGConfig) -> FreeSpace:
+    """Cleaned free space of the agent (appendix A.1). Arrays (h, w) bool; ``agent_rc`` in their cells."""
+    raw = explored & ~obstacle
+    hole_cells = config.area_cells(config.hole_area_m2)
+    if hole_cells > 0:
+        raw = remove_small_holes(raw, max_size=hole_cells)
+    snap = config.cells(config.agent_snap_m)
+    min_cells = config.area_cells(config.min_component_m2)
+    empty = FreeSpace(np.zeros_like(raw), np.zeros_like(raw), None)
+    region, cell = _component_at(raw, agent_rc, snap, min_cells)
+    if region is None:
+        return empty
+    radius = int(round(config.cells(config.smooth_radius_m)))
+    smooth = ndi.binary_opening(region, structure=disk(radius).astype(bool)) if radius >= 1 else region
+    free, cell = _component_at(smooth, agent_rc, snap, min_cells)
+    if free is None:
+        return empty
+    frontier = ndi.binary_dilation(region, structure=_EIGHT) & ~region & ~explored & ~obstacle
+    min_frontier = int(round(config.cells(config.min_frontier_m)))
+    if min_frontier > 1 and frontier.any():
+        labels, _ = ndi.label(frontier, structure=_EIGHT)
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        frontier = sizes[labels] >= min_frontier
+    return FreeSpace(free, frontier, cell)

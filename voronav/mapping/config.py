@@ -1,0 +1,97 @@
+"""Configuration of the semantic map and its category channels.
+
+The category list lives here and only here: ``SCENE_CATEGORIES`` names the map's K
+category channels (the six ObjectNav goals first, then object types that help describe
+a scene to the language model) and the ProcTHOR object types each one stands for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from voronav.sim.categories import GOAL_CATEGORIES
+
+# Map category name -> ProcTHOR object types it covers. Goal categories come first, in
+# GOAL_CATEGORIES order, so a goal's channel index equals its position there.
+SCENE_CATEGORIES: dict[str, tuple[str, ...]] = {
+    **GOAL_CATEGORIES,
+    "sink": ("Sink",),
+    "fridge": ("Fridge",),
+    "counter": ("CounterTop",),
+    "microwave": ("Microwave",),
+    "dining table": ("DiningTable",),
+    "coffee table": ("CoffeeTable",),
+    "side table": ("SideTable",),
+    "desk": ("Desk",),
+    "dresser": ("Dresser",),
+    "tv stand": ("TVStand",),
+    "shelf": ("ShelvingUnit",),
+    "stool": ("Stool", "Ottoman", "Footstool"),
+    "lamp": ("FloorLamp", "DeskLamp"),
+    "washing machine": ("WashingMachine", "ClothesDryer"),
+    "garbage can": ("GarbageCan",),
+    "shower": ("ShowerCurtain", "ShowerHead"),
+    "painting": ("Painting",),
+}
+
+
+@dataclass(frozen=True)
+class MapConfig:
+    """Semantic map parameters (SemExp / L3MVN defaults; heights are above the floor)."""
+
+    cell_m: float = 0.05  # cell edge, metres
+    size_m: float = 48.0  # map edge, metres; the map is centred on the episode start
+    categories: tuple[str, ...] = tuple(SCENE_CATEGORIES)  # names of the K category channels
+    obstacle_min_m: float = 0.25  # points lower than this are floor (explored, free)
+    obstacle_above_camera_m: float = 0.5  # obstacle band ends this far above the camera; higher points are ignored
+    downscale: int = 4  # keep every k-th pixel of each frame row and column (1 = full frame)
+    obstacle_threshold: int = 1  # accumulated points a cell needs to count as obstacle
+    category_threshold: int = 2  # accumulated labelled points a cell needs to count for a category
+    agent_radius_m: float = 0.18  # footprint marked explored at each update; width of the painted trajectory
+    collision_depth_m: float = 0.10  # depth of the patch marked ahead of the agent's rim on a collision
+    collision_width_m: float = 0.30  # width of that patch
+
+    def __post_init__(self) -> None:
+        positive = {"cell_m": self.cell_m, "size_m": self.size_m, "obstacle_above_camera_m": self.obstacle_above_camera_m,
+                    "collision_depth_m": self.collision_depth_m, "collision_width_m": self.collision_width_m}
+        for name, value in positive.items():
+            if not value > 0:
+                raise ValueError(f"MapConfig.{name} must be > 0, got {value!r}")
+        for name in ("downscale", "obstacle_threshold", "category_threshold"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"MapConfig.{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.agent_radius_m < 0:
+            raise ValueError(f"MapConfig.agent_radius_m must be >= 0, got {self.agent_radius_m!r}")
+        if len(set(self.categories)) != len(self.categories):
+            raise ValueError(f"MapConfig.categories has duplicate names: {list(self.categories)}")
+
+    @property
+    def cells(self) -> int:
+        """Map edge in cells (M)."""
+        return int(round(self.size_m / self.cell_m))
+
+
+def category_lookup(label_names: Sequence[str], categories: Sequence[str]) -> np.ndarray:
+    """Lookup table from semantic label ids to map category indices.
+
+    Parameters
+    ----------
+    label_names : class name of each label id, e.g. ``LabelVocabulary.names`` (ProcTHOR
+        object types plus structure classes).
+    categories : map category names (``MapConfig.categories``); each must be a key of
+        ``SCENE_CATEGORIES``.
+
+    Returns
+    -------
+    (len(label_names),) int32 array: the category index of each label id, -1 for labels
+    no category covers. ``lut[frame.semantic]`` turns a semantic frame into the label
+    image :meth:`SemanticMap.update` takes.
+    """
+    unknown = [c for c in categories if c not in SCENE_CATEGORIES]
+    if unknown:
+        raise KeyError(f"map categories {unknown} have no object types; known: {sorted(SCENE_CATEGORIES)}")
+    index = {t: i for i, c in enumerate(categories) for t in SCENE_CATEGORIES[c]}
+    return np.array([index.get(name, -1) for name in label_names], dtype=np.int32)

@@ -1,0 +1,406 @@
+"""Incremental (K+2) x M x M semantic map from depth, semantic labels and pose (paper 3.2).
+
+Channels: K category counts, an obstacle count and an explored flag on a world-frame grid
+centred where the map was created, plus the travelled trajectory.
+
+One update, per frame:
+
+1. Subsample the frame: keep pixel (k//2 + k*i, k//2 + k*j) for downscale k. Each kept
+   sample is a real pixel with its exact ray, so depth 0 stays invalid and labels stay
+   aligned with depth (SemExp subsamples the same way); surfaces thinner than k pixels
+   can be missed far away.
+2. Back-project valid depth (inside [min_depth_m, max_depth_m]) to the world. Heights
+   split the points: below ``obstacle_min_m`` floor (explored), up to camera height +
+   ``obstacle_above_camera_m`` obstacle (counted, explored), higher ignored (ceiling).
+   Labelled pixels with valid depth add to their category channel, at any height.
+3. Carve the free space the rays crossed: the view is split into azimuth sectors; each
+   sector is marked explored from the camera out to its nearest obstacle point, or to
+   its farthest floor point where it has no obstacle. A pixel whose ray would meet the
+   floor within range but has no valid depth saw something nearer than ``min_depth_m``
+   and stops its sector at the camera. Views tilted so far up that no ray meets the
+   floor within range carve nothing (their rays pass over low objects unseen). Without this the floor up to ~1.4 m ahead, which
+   the camera never sees at tilt 0 (0.88 m high, 31.7 deg half vertical FoV), would stay
+   unexplored and far floor (sparse points) would be full of holes.
+4. Mark the agent's footprint explored and paint the trajectory since the last update.
+
+Counts accumulate over frames (saturating uint16); a cell is obstacle / category once its
+count reaches the configured threshold. All per-frame work is done in a window around
+the touched cells, never over the whole map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from voronav.geometry.camera import CameraConfig, camera_axes, pixel_rays
+from voronav.geometry.grid import GridFrame
+from voronav.geometry.pose import Pose
+from voronav.mapping.config import MapConfig
+
+_COUNT_MAX = np.iinfo(np.uint16).max
+_CARVE_STEP = 0.7  # carve-ray spacing (angular at the farthest range, and radial), in cells
+_VIEW_CACHE_SIZE = 8  # tilts whose ray geometry is kept (the agent uses a few discrete tilts)
+
+Window = tuple[slice, slice]
+
+
+@dataclass(frozen=True)
+class _ViewGeometry:
+    """Ray geometry of the subsampled frame at one tilt, in the agent's heading frame
+    (right, up, horizontal forward), per metre of z-depth. H', W' = subsampled frame size."""
+
+    right: np.ndarray  # (H' * W',) float32, right component of each pixel's ray (row-major)
+    up: np.ndarray  # (H' * W',) float32, up component
+    forward: np.ndarray  # (H' * W',) float32, horizontal forward component
+    horizontal: np.ndarray  # (H' * W',) float32, horizontal length
+    sector: np.ndarray  # (H' * W',) int32, azimuth sector
+    expects_floor: np.ndarray  # (H' * W',) bool, the ray meets the floor within max depth
+    n_sectors: int
+    n_rho: int  # horizontal-distance bins of one cell each
+    ray_azimuth: np.ndarray  # (R,) carve-ray azimuths, radians right of the heading
+    ray_sector: np.ndarray  # (R,) int, sector of each carve ray
+    radii: np.ndarray  # (S,) float32, radial sample distances along carve rays, metres
+
+
+def _disk_offsets(radius_cells: float) -> np.ndarray:
+    """(n, 2) int (drow, dcol) offsets of the cells whose centres lie within ``radius_cells``."""
+    r = int(math.floor(radius_cells))
+    dr, dc = np.mgrid[-r : r + 1, -r : r + 1]
+    inside = dr**2 + dc**2 <= radius_cells**2
+    return np.stack([dr[inside], dc[inside]], axis=1)
+
+
+def _bounds(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
+    """Half-open (row0, row1, col0, col1) box of non-empty cell index arrays."""
+    return int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1
+
+
+def _saturating_add(counts: np.ndarray, add: np.ndarray) -> None:
+    """counts += add in place, clipped at the uint16 maximum."""
+    counts += np.minimum(add, _COUNT_MAX - counts.astype(np.int64)).astype(np.uint16)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a = a.view()
+    a.flags.writeable = False
+    return a
+
+
+@dataclass
+class SemanticMap:
+    """Semantic map state. M = ``grid.rows`` = ``grid.cols``, K = ``len(config.categories)``.
+
+    obstacle_counts : (M, M) uint16, obstacle-band points seen per cell (plus collisions).
+    explored : (M, M) bool, cells seen (points, carved free rays, the agent's footprint).
+    category_counts : (K, M, M) uint16, labelled points per cell and category.
+    visited : (M, M) bool, cells within ``agent_radius_m`` of the travelled trajectory.
+    trajectory : agent (x, z) in metres at each update, in order.
+    touched : half-open (row0, row1, col0, col1) box of every cell written so far, or None.
+    """
+
+    config: MapConfig
+    camera: CameraConfig
+    grid: GridFrame
+    obstacle_counts: np.ndarray
+    explored: np.ndarray
+    category_counts: np.ndarray
+    visited: np.ndarray
+    trajectory: list[tuple[float, float]] = field(default_factory=list)
+    touched: tuple[int, int, int, int] | None = None
+    _views: dict[float, _ViewGeometry] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def create(cls, config: MapConfig, camera: CameraConfig, origin_x: float, origin_z: float) -> "SemanticMap":
+        """Empty map of ``config.size_m`` centred on world (origin_x, origin_z), metres."""
+        if camera.width % config.downscale or camera.height % config.downscale:
+            raise ValueError(
+                f"MapConfig.downscale {config.downscale} must divide the camera frame {camera.width}x{camera.height}"
+            )
+        m = config.cells
+        half = m * config.cell_m / 2.0
+        grid = GridFrame(origin_x - half, origin_z - half, config.cell_m, m, m)
+        # np.zeros maps untouched pages lazily, so the large (K, M, M) array costs only what is written.
+        return cls(
+            config=config,
+            camera=camera,
+            grid=grid,
+            obstacle_counts=np.zeros((m, m), np.uint16),
+            explored=np.zeros((m, m), bool),
+            category_counts=np.zeros((len(config.categories), m, m), np.uint16),
+            visited=np.zeros((m, m), bool),
+        )
+
+    # ------------------------------------------------------------------ update
+
+    def update(self, depth: np.ndarray, pose: Pose, labels: np.ndarray | None = None) -> None:
+        """Add one frame taken at ``pose``.
+
+        Parameters
+        ----------
+        depth : (H, W) z-depth in metres, H x W = the camera's frame; 0, NaN and values
+            outside [min_depth_m, max_depth_m] are invalid.
+        pose : agent pose in the world frame (x, z metres; yaw, tilt radians).
+        labels : optional (H, W) integer label image of map category indices
+            (``config.categories`` order), -1 (any negative) = no category.
+        """
+        cam, cfg = self.camera, self.config
+        depth = np.asarray(depth)
+        if depth.shape != (cam.height, cam.width):
+            raise ValueError(f"depth has shape {depth.shape}, the camera expects {(cam.height, cam.width)}")
+        if labels is not None:
+            labels = np.asarray(labels)
+            if labels.shape != depth.shape or not np.issubdtype(labels.dtype, np.integer):
+                raise ValueError(
+                    f"labels must be an integer image of shape {depth.shape}, got {labels.dtype} {labels.shape}"
+                )
+            if labels.size and labels.max() >= len(cfg.categories):
+                raise ValueError(
+                    f"labels holds category index {labels.max()}, the map has {len(cfg.categories)} categories"
+                )
+        if not all(math.isfinite(v) for v in (pose.x, pose.z, pose.yaw, pose.tilt)):
+            raise ValueError(f"pose must be finite, got {pose}")
+
+        view = self._view(pose.tilt)
+        k = cfg.downscale
+        d = depth[k // 2 :: k, k // 2 :: k].astype(np.float32).ravel()
+        with np.errstate(invalid="ignore"):
+            valid = (d >= cam.min_depth_m) & (d <= cam.max_depth_m)  # NaN fails both
+            height = cam.height_m + d * view.up
+        floor = valid & (height < cfg.obstacle_min_m)
+        obstacle = valid & (height >= cfg.obstacle_min_m) & (height < cam.height_m + cfg.obstacle_above_camera_m)
+        hits = np.flatnonzero(floor | obstacle)
+        hit_depth, hit_floor = d[hits], floor[hits]
+        self._add_points(*self._cells(view, pose, hits, hit_depth), ~hit_floor)
+        if labels is not None:
+            lab = labels[k // 2 :: k, k // 2 :: k].ravel()
+            px = np.flatnonzero(valid & (lab >= 0))
+            self._add_categories(*self._cells(view, pose, px, d[px]), lab[px])
+        self._carve(view, pose, hits, hit_depth, hit_floor, valid)
+        self._paint_agent(pose.x, pose.z)
+
+    def _cells(self, view: _ViewGeometry, pose: Pose, px: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fractional (row, col) cell coordinates of the hits of flat pixel indices ``px`` at ``depth`` metres."""
+        cell = self.config.cell_m
+        cos_y, sin_y = math.cos(pose.yaw) / cell, math.sin(pose.yaw) / cell
+        right = view.right[px] * depth
+        forward = view.forward[px] * depth
+        colf = (pose.x - self.grid.x0) / cell + right * cos_y + forward * sin_y
+        rowf = (pose.z - self.grid.z0) / cell + forward * cos_y - right * sin_y
+        return rowf, colf
+
+    def _inside(self, rowf: np.ndarray, colf: np.ndarray) -> np.ndarray:
+        """Which fractional cell coordinates lie on the map."""
+        return (colf >= 0) & (colf < self.grid.cols) & (rowf >= 0) & (rowf < self.grid.rows)
+
+    def _add_points(self, rowf: np.ndarray, colf: np.ndarray, is_obstacle: np.ndarray) -> None:
+        """Explored flags for floor and obstacle points, obstacle counts for the latter."""
+        inside = self._inside(rowf, colf)
+        if not inside.any():
+            return
+        rows, cols, is_obstacle = rowf[inside].astype(np.int32), colf[inside].astype(np.int32), is_obstacle[inside]
+        r0, r1, c0, c1 = _bounds(rows, cols)
+        h, w = r1 - r0, c1 - c0
+        key = (rows - r0) * w + (cols - c0) + is_obstacle * (h * w)
+        counts = np.bincount(key, minlength=2 * h * w).reshape(2, h, w)
+        win = np.s_[r0:r1, c0:c1]
+        self.explored[win] |= (counts[0] + counts[1]) > 0
+        _saturating_add(self.obstacle_counts[win], counts[1])
+        self._touch(r0, r1, c0, c1)
+
+    def _add_categories(self, rowf: np.ndarray, colf: np.ndarray, labels: np.ndarray) -> None:
+        """Category counts of labelled points (``labels`` = their category indices)."""
+        inside = self._inside(rowf, colf)
+        if not inside.any():
+            return
+        rows, cols, labels = rowf[inside].astype(np.int32), colf[inside].astype(np.int32), labels[inside]
+        present = np.flatnonzero(np.bincount(labels, minlength=len(self.config.categories)))
+        compact = np.searchsorted(present, labels)
+        r0, r1, c0, c1 = _bounds(rows, cols)
+        h, w = r1 - r0, c1 - c0
+        key = compact * (h * w) + (rows - r0) * w + (cols - c0)
+        counts = np.bincount(key, minlength=len(present) * h * w).reshape(len(present), h, w)
+        for i, category in enumerate(present):
+            _saturating_add(self.category_counts[category, r0:r1, c0:c1], counts[i])
+        self._touch(r0, r1, c0, c1)
+
+    def _carve(
+        self, view: _ViewGeometry, pose: Pose, hits: np.ndarray, depth: np.ndarray, is_floor: np.ndarray,
+        valid: np.ndarray,
+    ) -> None:
+        """Mark explored the free space between the camera and what each azimuth sector hit.
+
+        ``hits`` are the flat pixel indices of floor and obstacle points, ``depth`` their
+        z-depths, ``valid`` the (H' * W',) valid-depth flags. A view whose rays all miss
+        the floor within range (tilted up) carves nothing: its rays pass over low objects
+        it cannot see.
+        """
+        if not view.expects_floor.any():
+            return
+        cell = self.config.cell_m
+        blocked = np.flatnonzero(view.expects_floor & ~valid)  # saw something nearer than min depth
+        rho = np.minimum((depth * view.horizontal[hits] / cell).astype(np.int32), view.n_rho - 1)
+        # Histogram over (kind, sector, distance bin); kind 0 = stops the ray, 1 = floor.
+        sectors = np.concatenate([view.sector[hits], view.sector[blocked]])
+        rho = np.concatenate([rho, np.zeros(len(blocked), np.int32)])
+        kind = np.concatenate([is_floor, np.zeros(len(blocked), bool)])
+        plane = view.n_sectors * view.n_rho
+        hist = np.bincount(kind * plane + sectors * view.n_rho + rho, minlength=2 * plane)
+        hist = hist.reshape(2, view.n_sectors, view.n_rho) > 0
+        stop, seen_floor = hist[0], hist[1]
+        # Reach the near edge of the distance bin of the stop or of the farthest floor point:
+        # those points mark their own cells, and a carve ray must not cross a wall's base.
+        last_floor = view.n_rho - 1 - np.argmax(seen_floor[:, ::-1], axis=1)
+        reach_bins = np.where(stop.any(axis=1), np.argmax(stop, axis=1), np.where(seen_floor.any(axis=1), last_floor, 0))
+        reach = reach_bins[view.ray_sector] * cell  # metres along each carve ray
+        n = int(np.searchsorted(view.radii, reach.max()))
+        if n == 0:
+            return
+        ray, step = np.nonzero(view.radii[None, :n] < reach[:, None])
+        azimuth = pose.yaw + view.ray_azimuth[ray]
+        r = view.radii[step]
+        cols = ((pose.x - self.grid.x0 + r * np.sin(azimuth)) / cell).astype(np.int64)
+        rows = ((pose.z - self.grid.z0 + r * np.cos(azimuth)) / cell).astype(np.int64)
+        self._mark(self.explored, rows, cols)
+
+    def _paint_agent(self, x: float, z: float) -> None:
+        """Footprint explored; trajectory segment from the previous update painted visited."""
+        cell = self.config.cell_m
+        disk = _disk_offsets(self.config.agent_radius_m / cell)
+        x_prev, z_prev = self.trajectory[-1] if self.trajectory else (x, z)
+        steps = int(math.ceil(math.hypot(x - x_prev, z - z_prev) / (0.5 * cell))) + 1
+        t = np.linspace(0.0, 1.0, steps)
+        row, col = self.grid.to_cell(x_prev + t * (x - x_prev), z_prev + t * (z - z_prev))
+        self._mark(self.visited, (row[:, None] + disk[None, :, 0]).ravel(), (col[:, None] + disk[None, :, 1]).ravel())
+        row, col = self.grid.to_cell(x, z)
+        self._mark(self.explored, row + disk[:, 0], col + disk[:, 1])
+        self.trajectory.append((float(x), float(z)))
+
+    def _mark(self, layer: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Set ``layer`` at the cells inside the map; returns the inside mask."""
+        inside = self.grid.contains(rows, cols)
+        rows, cols = rows[inside], cols[inside]
+        if rows.size:
+            layer[rows, cols] = True
+            self._touch(*_bounds(rows, cols))
+        return inside
+
+    def _touch(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        if self.touched is None:
+            self.touched = (r0, r1, c0, c1)
+        else:
+            a0, a1, b0, b1 = self.touched
+            self.touched = (min(a0, r0), max(a1, r1), min(b0, c0), max(b1, c1))
+
+    def _view(self, tilt: float) -> _ViewGeometry:
+        """Ray geometry for ``tilt`` (cached: the agent uses a few discrete tilts)."""
+        key = round(float(tilt), 9)
+        if key not in self._views:
+            if len(self._views) >= _VIEW_CACHE_SIZE:
+                del self._views[next(iter(self._views))]
+            self._views[key] = self._make_view(key)
+        return self._views[key]
+
+    def _make_view(self, tilt: float) -> _ViewGeometry:
+        cam, cfg = self.camera, self.config
+        k = cfg.downscale
+        rays = pixel_rays(cam)[k // 2 :: k, k // 2 :: k]
+        u, v = rays[0, :, 0], rays[:, 0, 1]
+        axes = camera_axes(0.0, tilt)  # at yaw 0 the world x, y, z axes are right, up, horizontal forward
+        up = axes[1, 1] * v + axes[1, 2]
+        forward = axes[2, 1] * v + axes[2, 2]
+        azimuth = np.arctan2(u[None, :], forward[:, None])
+        horizontal = np.hypot(u[None, :], forward[:, None])
+        a0, span = azimuth.min(), max(float(np.ptp(azimuth)), 1e-9)
+        rho_max = cam.max_depth_m * float(horizontal.max())
+        # Sectors about one cell wide at the farthest range, but no narrower than a pixel column.
+        n_sectors = int(np.clip(math.ceil(span * rho_max / cfg.cell_m), 1, len(u)))
+        sector = np.minimum(((azimuth - a0) / span * n_sectors).astype(np.int32), n_sectors - 1)
+        n_rays = int(math.ceil(span * rho_max / (_CARVE_STEP * cfg.cell_m))) + 1
+        ray_azimuth = np.linspace(a0, a0 + span, n_rays)
+        floor_rows = -up * cam.max_depth_m >= cam.height_m  # (H',)
+        shape = azimuth.shape
+        return _ViewGeometry(
+            right=np.broadcast_to(u[None, :], shape).astype(np.float32).ravel(),
+            up=np.broadcast_to(up[:, None], shape).astype(np.float32).ravel(),
+            forward=np.broadcast_to(forward[:, None], shape).astype(np.float32).ravel(),
+            horizontal=horizontal.astype(np.float32).ravel(),
+            sector=sector.ravel(),
+            expects_floor=np.broadcast_to(floor_rows[:, None], shape).ravel(),
+            n_sectors=n_sectors,
+            n_rho=int(math.ceil(rho_max / cfg.cell_m)) + 1,
+            ray_azimuth=ray_azimuth,
+            ray_sector=np.minimum(((ray_azimuth - a0) / span * n_sectors).astype(np.int64), n_sectors - 1),
+            radii=np.arange(0.0, rho_max, _CARVE_STEP * cfg.cell_m, dtype=np.float32),
+        )
+
+    # ------------------------------------------------------------------ queries
+
+    def mark_collision(self, x: float, z: float, yaw: float) -> None:
+        """Mark obstacle the patch just ahead of an agent at (x, z) metres facing ``yaw`` radians
+        that failed to move: ``collision_depth_m`` deep from its rim, ``collision_width_m`` wide."""
+        cfg = self.config
+        step = 0.5 * cfg.cell_m
+        ahead = np.arange(cfg.agent_radius_m, cfg.agent_radius_m + cfg.collision_depth_m + 1e-9, step)
+        across = np.arange(-cfg.collision_width_m / 2, cfg.collision_width_m / 2 + 1e-9, step)
+        a, b = np.meshgrid(ahead, across)
+        row, col = self.grid.to_cell(x + a * math.sin(yaw) + b * math.cos(yaw), z + a * math.cos(yaw) - b * math.sin(yaw))
+        inside = self._mark(self.explored, row.ravel(), col.ravel())
+        row, col = row.ravel()[inside], col.ravel()[inside]
+        self.obstacle_counts[row, col] = np.maximum(self.obstacle_counts[row, col], cfg.obstacle_threshold)
+
+    def world_to_cell(self, x, z):
+        """(row, col) int cell indices of world points (metres); may lie outside the map."""
+        return self.grid.to_cell(x, z)
+
+    def explored_bbox(self, margin_cells: int = 0) -> Window:
+        """(row slice, col slice) around every cell written so far, grown by ``margin_cells``
+        and clipped to the map; empty slices before the first update."""
+        if self.touched is None:
+            return slice(0, 0), slice(0, 0)
+        r0, r1, c0, c1 = self.touched
+        m = margin_cells
+        return (
+            slice(max(r0 - m, 0), min(r1 + m, self.grid.rows)),
+            slice(max(c0 - m, 0), min(c1 + m, self.grid.cols)),
+        )
+
+    def explored_mask(self, window: Window | None = None) -> np.ndarray:
+        """Read-only (M, M) bool view of the explored cells, or of ``window``."""
+        return _read_only(self.explored[window or np.s_[:, :]])
+
+    def obstacle_mask(self, window: Window | None = None) -> np.ndarray:
+        """(M, M) bool: cells with at least ``obstacle_threshold`` obstacle points (or ``window`` of it)."""
+        return self.obstacle_counts[window or np.s_[:, :]] >= self.config.obstacle_threshold
+
+    def free_space(self, window: Window | None = None) -> np.ndarray:
+        """(M, M) bool: explored and not obstacle (or ``window`` of it), the area the RVG is built on."""
+        return self.explored_mask(window) & ~self.obstacle_mask(window)
+
+    def visited_mask(self, window: Window | None = None) -> np.ndarray:
+        """Read-only (M, M) bool view of the cells the agent's trajectory covered, or of ``window``."""
+        return _read_only(self.visited[window or np.s_[:, :]])
+
+    def category_index(self, name: str) -> int:
+        """Channel index of a category name; KeyError lists the map's categories."""
+        try:
+            return self.config.categories.index(name)
+        except ValueError:
+            raise KeyError(f"unknown map category {name!r}; the map has {list(self.config.categories)}") from None
+
+    def category_mask(self, name: str, window: Window | None = None) -> np.ndarray:
+        """(M, M) bool: cells with at least ``category_threshold`` points of category ``name``."""
+        counts = self.category_counts[self.category_index(name)]
+        return counts[window or np.s_[:, :]] >= self.config.category_threshold
+
+    def channels(self, window: Window | None = None) -> np.ndarray:
+        """The paper's (K + 2, M, M) bool map (or ``window`` of it): K categories, obstacle, explored."""
+        win = window or np.s_[:, :]
+        cats = self.category_counts[(slice(None), *win)] >= self.config.category_threshold
+        return np.concatenate([cats, self.obstacle_mask(win)[None], self.explored[win][None]])
+
+    def explored_area_m2(self) -> float:
+        """Explored floor-plan area, square metres."""
+        return float(np.count_nonzero(self.explored[self.explored_bbox()])) * self.config.cell_m**2
