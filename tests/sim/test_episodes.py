@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from tests.sim.test_navgrid import box, door, rect_room, two_room_house, walls_around
+from voronav.errors import InputError
 from voronav.sim.episodes import (
     EpisodeConfig,
     EpisodeDataset,
@@ -106,7 +107,8 @@ def test_view_points_are_navigable_and_near_the_object(house):
         x, z = nav.frame.to_world(*np.nonzero(mask))
         # distance to the footprint box (axis-aligned box for chair-1, a circumscribed bound for chair-2)
         half = np.abs(obj.footprint() - obj.center[[0, 2]]).max(axis=0)
-        gap = np.hypot(np.maximum(np.abs(x - obj.center[0]) - half[0], 0), np.maximum(np.abs(z - obj.center[2]) - half[1], 0))
+        out_x, out_z = np.abs(x - obj.center[0]) - half[0], np.abs(z - obj.center[2]) - half[1]
+        gap = np.hypot(np.maximum(out_x, 0), np.maximum(out_z, 0))
         assert gap.max() <= CFG.view_point_radius_m + CELL
     np.testing.assert_array_equal(chairs.view_points, np.any(chairs.object_view_points, axis=0))
     # the wall-mounted TV and the tiny plant still have view points; a category absent from the house has none
@@ -158,7 +160,8 @@ def test_sampled_episodes_obey_the_rules(house, dataset):
         assert own[e.closest_goal_object_id] == pytest.approx(min(own.values()), abs=CELL)
         closest = next(o for o in goals.objects if o.id == e.closest_goal_object_id)
         assert e.euclidean_distance == pytest.approx(math.hypot(closest.center[0] - x, closest.center[2] - z), abs=1e-3)
-        assert e.geodesic_distance >= e.euclidean_distance - CFG.view_point_radius_m - 0.5
+        vx, vz = nav.frame.to_world(*np.nonzero(goals.view_points))
+        assert e.geodesic_distance >= np.hypot(vx - x, vz - z).min() - 1e-3  # no shorter than a straight line
 
 
 def test_goals_by_category_follow_habitat_layout(house, dataset):
@@ -227,6 +230,8 @@ def test_episode_file_round_trip(tmp_path, house, dataset, name):
     first = path.read_bytes()
     save_episodes(dataset, path)
     assert path.read_bytes() == first  # no timestamp in the gzip header: same data, same bytes
+    if name.endswith(".gz"):
+        assert first[4:8] == bytes(4)  # gzip MTIME field
     text = gzip.decompress(first) if name.endswith(".gz") else first
     assert json.loads(text)["episodes"][0]["scene_id"] == house.id
 
@@ -235,6 +240,7 @@ def test_episode_file_naming_a_missing_house(tmp_path, dataset):
     path = save_episodes(dataset, tmp_path / "e.json.gz")
     with pytest.raises(EpisodeFileError) as err:
         load_episodes(path, houses=[other_house()])
+    assert isinstance(err.value, InputError)  # the CLI prints it as one line
     msg = str(err.value)
     assert "e.json.gz" in msg and dataset.episodes[0].episode_id in msg and "test/house-a" in msg
 

@@ -15,7 +15,8 @@ nearest free cell within ``agent_snap_m``; ``RVG.agent_rc`` says where.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 import networkx as nx
 import numpy as np
@@ -27,6 +28,7 @@ from voronav.graph.paths import shortest_paths
 from voronav.graph.reduce import reduce_graph
 from voronav.graph.roles import agent_node, exploratory_nodes, near_frontier, node_role
 from voronav.graph.skeleton_graph import gvd_skeleton, oriented_path, skeleton_graph
+from voronav.graph.work_grid import coarsen, map_cell, map_mask, map_path
 
 
 @dataclass(frozen=True)
@@ -72,10 +74,12 @@ class ExploratoryPath:
 class RVG:
     """Result of ``extract_rvg``.
 
-    skeleton, free: (h, w) bool masks of the working crop (the GVD skeleton and the cleaned
-    free space); ``origin`` is the full-map cell of their (0, 0), ``map_shape`` the full
-    map's (H, W). agent_rc: the agent's full-map cell after snapping onto free space, None
-    when it could not be placed. Empty (no nodes) for degenerate inputs, see module doc.
+    skeleton, free: (h, w) bool masks on the work grid of the crop (the GVD skeleton and the
+    cleaned free space), each work cell ``work_factor`` x ``work_factor`` map cells;
+    ``origin`` is the full-map cell of their (0, 0) corner, ``map_shape`` the full map's
+    (H, W); ``full_mask`` pastes them into the map. agent_rc: the agent's full-map cell
+    after snapping onto free space, None when it could not be placed. Empty (no nodes) for
+    degenerate inputs, see module doc.
     """
 
     nodes: tuple[RVGNode, ...]
@@ -89,6 +93,7 @@ class RVG:
     map_shape: tuple[int, int]
     agent_rc: tuple[int, int] | None
     cell_m: float
+    work_factor: int
 
     @property
     def empty(self) -> bool:
@@ -103,17 +108,18 @@ class RVG:
         return tuple(p for p in self.exploratory_paths if p.via == neighbor)
 
     def full_mask(self, mask: np.ndarray) -> np.ndarray:
-        """A crop mask (``skeleton`` or ``free``) pasted into an (H, W) bool map."""
+        """A work-grid mask (``skeleton`` or ``free``) as an (H, W) bool map."""
         out = np.zeros(self.map_shape, dtype=bool)
         r0, c0 = self.origin
-        out[r0 : r0 + mask.shape[0], c0 : c0 + mask.shape[1]] = mask
+        cells = map_mask(mask, self.work_factor, (self.map_shape[0] - r0, self.map_shape[1] - c0))
+        out[r0 : r0 + cells.shape[0], c0 : c0 + cells.shape[1]] = cells
         return out
 
 
-def _empty(shape: tuple[int, int], crop: Crop, cell_m: float, free: np.ndarray | None = None) -> RVG:
-    blank = np.zeros((crop.rows, crop.cols), dtype=bool)
+def _empty(shape: tuple[int, int], crop: Crop, cell_m: float, factor: int, free: np.ndarray | None = None) -> RVG:
+    blank = np.zeros((0, 0), dtype=bool) if free is None else np.zeros_like(free)
     return RVG((), (), None, (), (), blank, blank if free is None else free,
-               (crop.row0, crop.col0), shape, None, cell_m)
+               (crop.row0, crop.col0), shape, None, cell_m, factor)
 
 
 def _check_inputs(explored: np.ndarray, obstacle: np.ndarray, agent_rc) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
@@ -129,36 +135,21 @@ def _check_inputs(explored: np.ndarray, obstacle: np.ndarray, agent_rc) -> tuple
     return explored.astype(bool, copy=False), obstacle.astype(bool, copy=False), (row, col)
 
 
-def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, int],
-                config: RVGConfig = RVGConfig()) -> RVG:
-    """The RVG of an occupancy map.
-
-    explored, obstacle: (H, W) bool maps (cells seen; cells occupied). agent_rc: the agent's
-    (row, col) cell, possibly outside free space or the map. Thresholds from ``config``.
-    """
-    explored, obstacle, agent_rc = _check_inputs(explored, obstacle, agent_rc)
-    shape = explored.shape
-    margin = max(2, math.ceil(config.cells(config.crop_margin_m)))
-    crop = explored_crop(explored, agent_rc, margin)
-    if crop is None:
-        return _empty(shape, Crop(0, 0, 0, 0), config.cell_m)
-    origin = crop.origin
-    local_agent = (agent_rc[0] - crop.row0, agent_rc[1] - crop.col0)
-    space = free_space(explored[crop.slices], obstacle[crop.slices], local_agent, config)
-    if space.agent_rc is None:
-        return _empty(shape, crop, config.cell_m, space.free)
-
-    skeleton = gvd_skeleton(space.free)
-    graph = skeleton_graph(skeleton)
-    surroundings = Surroundings.build(space.free, space.frontier)
-    frontier_margin = config.cells(config.frontier_dist_m)
-
+def _node_props(surroundings: Surroundings, frontier_margin: float) -> Callable[[tuple[int, int]], dict]:
     def props(rc: tuple[int, int]) -> dict:
         cell = np.array([rc])
         clearance = surroundings.clearance(cell)
         return {"clearance": float(clearance[0]),
                 "near_frontier": bool(near_frontier(cell, clearance, surroundings, frontier_margin)[0])}
+    return props
 
+
+def _reduced_graph(free: np.ndarray, frontier: np.ndarray, work: RVGConfig) -> tuple[np.ndarray, nx.MultiGraph]:
+    """GVD skeleton of ``free`` and its reduced graph with node attributes (all in work cells)."""
+    skeleton = gvd_skeleton(free)
+    graph = skeleton_graph(skeleton)
+    surroundings = Surroundings.build(free, frontier)
+    frontier_margin = work.cells(work.frontier_dist_m)
     if graph.number_of_nodes():
         ids = list(graph.nodes)
         cells = np.array([graph.nodes[n]["rc"] for n in ids])
@@ -166,33 +157,59 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
         near = near_frontier(cells, clearance, surroundings, frontier_margin)
         nx.set_node_attributes(graph, dict(zip(ids, clearance.tolist())), "clearance")
         nx.set_node_attributes(graph, dict(zip(ids, near.tolist())), "near_frontier")
-    reduce_graph(graph, config.cells(config.prune_length_m), config.cells(config.merge_dist_m), props)
+    reduce_graph(graph, work.cells(work.prune_length_m), work.cells(work.merge_dist_m),
+                 _node_props(surroundings, frontier_margin))
+    return skeleton, graph
+
+
+def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, int],
+                config: RVGConfig = RVGConfig()) -> RVG:
+    """The RVG of an occupancy map.
+
+    explored, obstacle: (H, W) bool maps (cells seen; cells occupied). agent_rc: the agent's
+    (row, col) cell, possibly outside free space or the map. Thresholds from ``config``;
+    the graph is computed on work cells of ``config.work_factor`` map cells, and all
+    results are in map cells and metres.
+    """
+    explored, obstacle, agent_rc = _check_inputs(explored, obstacle, agent_rc)
+    shape = explored.shape
+    f = config.work_factor
+    work = replace(config, cell_m=config.cell_m * f, work_cell_m=config.cell_m * f)
+    margin = f * max(2, math.ceil(work.cells(config.crop_margin_m)))
+    crop = explored_crop(explored, agent_rc, margin)
+    if crop is None:
+        return _empty(shape, Crop(0, 0, 0, 0), config.cell_m, f)
+    origin = crop.origin
+    ex, ob = coarsen(explored[crop.slices], obstacle[crop.slices], f)
+    local_agent = ((agent_rc[0] - crop.row0) // f, (agent_rc[1] - crop.col0) // f)
+    space = free_space(ex, ob, local_agent, work)
+    if space.agent_rc is None:
+        return _empty(shape, crop, config.cell_m, f, space.free)
+    skeleton, graph = _reduced_graph(space.free, space.frontier, work)
+    full_agent = agent_rc if space.agent_rc == local_agent else tuple(int(v) for v in map_cell(space.agent_rc, f) + origin)
     agent = agent_node(graph, space.agent_rc, space.free)
-    full_agent = (space.agent_rc[0] + crop.row0, space.agent_rc[1] + crop.col0)
-    if agent is None:
-        return RVG((), (), None, (), (), skeleton, space.free, (crop.row0, crop.col0), shape, full_agent, config.cell_m)
-    neighbors = set(graph.neighbors(agent)) - {agent}
+    neighbors = set(graph.neighbors(agent)) - {agent} if agent is not None else set()
     exploratory = exploratory_nodes(graph)
-    routes = shortest_paths(graph, agent, exploratory)
+    routes = shortest_paths(graph, agent, exploratory) if agent is not None else {}
 
     # Ids in raster order of the nodes' cells, so that equal maps give equal ids.
     order = sorted(graph.nodes, key=lambda n: graph.nodes[n]["rc"])
     new_id = {n: i for i, n in enumerate(order)}
-    nodes = tuple(
-        RVGNode(new_id[n], graph.nodes[n]["rc"][0] + crop.row0, graph.nodes[n]["rc"][1] + crop.col0,
-                node_role(n, agent, neighbors, exploratory), n in exploratory, graph.degree(n),
-                graph.nodes[n]["clearance"] * config.cell_m)
-        for n in order
-    )
+    nodes = []
+    for n in order:
+        row, col = (int(v) for v in map_cell(graph.nodes[n]["rc"], f) + origin)
+        nodes.append(RVGNode(new_id[n], row, col, node_role(n, agent, neighbors, exploratory), n in exploratory,
+                             graph.degree(n), graph.nodes[n]["clearance"] * work.cell_m))
     edges = []
     for u, v, data in graph.edges(data=True):
         a, b = sorted((new_id[u], new_id[v]))
-        edges.append(RVGEdge(a, b, oriented_path(data, order[a]) + origin, data["length"] * config.cell_m))
+        edges.append(RVGEdge(a, b, map_path(oriented_path(data, order[a]), f) + origin, data["length"] * work.cell_m))
     edges.sort(key=lambda e: (e.u, e.v, e.length_m))
     paths = tuple(
-        ExploratoryPath(new_id[t], new_id[r.nodes[1]], tuple(new_id[n] for n in r.nodes), r.pixels + origin,
-                        r.length * config.cell_m)
+        ExploratoryPath(new_id[t], new_id[r.nodes[1]], tuple(new_id[n] for n in r.nodes),
+                        map_path(r.pixels, f) + origin, r.length * work.cell_m)
         for t, r in sorted(routes.items(), key=lambda item: new_id[item[0]])
     )
-    return RVG(nodes, tuple(edges), new_id[agent], tuple(sorted(new_id[n] for n in neighbors)), paths,
-               skeleton, space.free, (crop.row0, crop.col0), shape, full_agent, config.cell_m)
+    return RVG(tuple(nodes), tuple(edges), None if agent is None else new_id[agent],
+               tuple(sorted(new_id[n] for n in neighbors)), paths,
+               skeleton, space.free, (crop.row0, crop.col0), shape, full_agent, config.cell_m, f)

@@ -191,16 +191,18 @@ class SemanticMap:
         rowf = (pose.z - self.grid.z0) / cell + forward * cos_y - right * sin_y
         return rowf, colf
 
-    def _inside(self, rowf: np.ndarray, colf: np.ndarray) -> np.ndarray:
-        """Which fractional cell coordinates lie on the map."""
-        return (colf >= 0) & (colf < self.grid.cols) & (rowf >= 0) & (rowf < self.grid.rows)
+    def _on_map(self, rowf: np.ndarray, colf: np.ndarray, *extra: np.ndarray) -> list[np.ndarray]:
+        """Integer rows and cols of the fractional cell coordinates on the map, with the matching ``extra`` items."""
+        inside = (colf >= 0) & (colf < self.grid.cols) & (rowf >= 0) & (rowf < self.grid.rows)
+        if not inside.all():  # boolean selection is slow; usually the whole view lies on the map
+            rowf, colf, extra = rowf[inside], colf[inside], [e[inside] for e in extra]
+        return [rowf.astype(np.int32), colf.astype(np.int32), *extra]
 
     def _add_points(self, rowf: np.ndarray, colf: np.ndarray, is_obstacle: np.ndarray) -> None:
         """Explored flags for floor and obstacle points, obstacle counts for the latter."""
-        inside = self._inside(rowf, colf)
-        if not inside.any():
+        rows, cols, is_obstacle = self._on_map(rowf, colf, is_obstacle)
+        if not rows.size:
             return
-        rows, cols, is_obstacle = rowf[inside].astype(np.int32), colf[inside].astype(np.int32), is_obstacle[inside]
         r0, r1, c0, c1 = _bounds(rows, cols)
         h, w = r1 - r0, c1 - c0
         key = (rows - r0) * w + (cols - c0) + is_obstacle * (h * w)
@@ -212,10 +214,9 @@ class SemanticMap:
 
     def _add_categories(self, rowf: np.ndarray, colf: np.ndarray, labels: np.ndarray) -> None:
         """Category counts of labelled points (``labels`` = their category indices)."""
-        inside = self._inside(rowf, colf)
-        if not inside.any():
+        rows, cols, labels = self._on_map(rowf, colf, labels)
+        if not rows.size:
             return
-        rows, cols, labels = rowf[inside].astype(np.int32), colf[inside].astype(np.int32), labels[inside]
         present = np.flatnonzero(np.bincount(labels, minlength=len(self.config.categories)))
         compact = np.searchsorted(present, labels)
         r0, r1, c0, c1 = _bounds(rows, cols)
@@ -259,10 +260,10 @@ class SemanticMap:
         if n == 0:
             return
         ray, step = np.nonzero(view.radii[None, :n] < reach[:, None])
-        azimuth = pose.yaw + view.ray_azimuth[ray]
-        r = view.radii[step]
-        cols = ((pose.x - self.grid.x0 + r * np.sin(azimuth)) / cell).astype(np.int64)
-        rows = ((pose.z - self.grid.z0 + r * np.cos(azimuth)) / cell).astype(np.int64)
+        azimuth = pose.yaw + view.ray_azimuth
+        r = view.radii[step] / cell
+        cols = np.floor((pose.x - self.grid.x0) / cell + r * np.sin(azimuth)[ray]).astype(np.int64)
+        rows = np.floor((pose.z - self.grid.z0) / cell + r * np.cos(azimuth)[ray]).astype(np.int64)
         self._mark(self.explored, rows, cols)
 
     def _paint_agent(self, x: float, z: float) -> None:
@@ -306,29 +307,25 @@ class SemanticMap:
     def _make_view(self, tilt: float) -> _ViewGeometry:
         cam, cfg = self.camera, self.config
         k = cfg.downscale
-        rays = pixel_rays(cam)[k // 2 :: k, k // 2 :: k]
-        u, v = rays[0, :, 0], rays[:, 0, 1]
-        axes = camera_axes(0.0, tilt)  # at yaw 0 the world x, y, z axes are right, up, horizontal forward
-        up = axes[1, 1] * v + axes[1, 2]
-        forward = axes[2, 1] * v + axes[2, 2]
-        azimuth = np.arctan2(u[None, :], forward[:, None])
-        horizontal = np.hypot(u[None, :], forward[:, None])
+        # At yaw 0 the world x, y, z axes are the heading frame's right, up and horizontal forward.
+        dirs = pixel_rays(cam)[k // 2 :: k, k // 2 :: k] @ camera_axes(0.0, tilt).T
+        right, up, forward = dirs[..., 0], dirs[..., 1], dirs[..., 2]
+        azimuth = np.arctan2(right, forward)
+        horizontal = np.hypot(right, forward)
         a0, span = azimuth.min(), max(float(np.ptp(azimuth)), 1e-9)
         rho_max = cam.max_depth_m * float(horizontal.max())
         # Sectors about one cell wide at the farthest range, but no narrower than a pixel column.
-        n_sectors = int(np.clip(math.ceil(span * rho_max / cfg.cell_m), 1, len(u)))
+        n_sectors = int(np.clip(math.ceil(span * rho_max / cfg.cell_m), 1, dirs.shape[1]))
         sector = np.minimum(((azimuth - a0) / span * n_sectors).astype(np.int32), n_sectors - 1)
         n_rays = int(math.ceil(span * rho_max / (_CARVE_STEP * cfg.cell_m))) + 1
         ray_azimuth = np.linspace(a0, a0 + span, n_rays)
-        floor_rows = -up * cam.max_depth_m >= cam.height_m  # (H',)
-        shape = azimuth.shape
         return _ViewGeometry(
-            right=np.broadcast_to(u[None, :], shape).astype(np.float32).ravel(),
-            up=np.broadcast_to(up[:, None], shape).astype(np.float32).ravel(),
-            forward=np.broadcast_to(forward[:, None], shape).astype(np.float32).ravel(),
+            right=right.astype(np.float32).ravel(),
+            up=up.astype(np.float32).ravel(),
+            forward=forward.astype(np.float32).ravel(),
             horizontal=horizontal.astype(np.float32).ravel(),
             sector=sector.ravel(),
-            expects_floor=np.broadcast_to(floor_rows[:, None], shape).ravel(),
+            expects_floor=(-up * cam.max_depth_m >= cam.height_m).ravel(),
             n_sectors=n_sectors,
             n_rho=int(math.ceil(rho_max / cfg.cell_m)) + 1,
             ray_azimuth=ray_azimuth,

@@ -38,6 +38,7 @@ Habitat forward axis turned by q, is our forward vector: a right-handed turn by 
 from __future__ import annotations
 
 import gzip
+import functools
 import hashlib
 import io
 import json
@@ -59,7 +60,14 @@ from voronav.errors import InputError
 from voronav.geometry.grid import GridFrame
 from voronav.sim.categories import GOAL_CATEGORIES, GOAL_TASK_IDS
 from voronav.sim.house import House, HouseObject
-from voronav.sim.navgrid import NavGrid, NavGridConfig, build_navgrid, field_value, geodesic_distance_field, rasterize_polygon
+from voronav.sim.navgrid import (
+    NavGrid,
+    NavGridConfig,
+    build_navgrid,
+    field_value,
+    geodesic_distance_field,
+    rasterize_polygon,
+)
 
 _POS_DECIMALS = 4  # positions in files: 0.1 mm
 _ROT_DECIMALS = 6
@@ -85,7 +93,9 @@ class EpisodeConfig:
         if self.view_point_radius_m <= 0:
             raise ValueError(f"EpisodeConfig.view_point_radius_m must be > 0, got {self.view_point_radius_m!r}")
         if self.view_point_stride_cells < 1:
-            raise ValueError(f"EpisodeConfig.view_point_stride_cells must be >= 1, got {self.view_point_stride_cells!r}")
+            raise ValueError(
+                f"EpisodeConfig.view_point_stride_cells must be >= 1, got {self.view_point_stride_cells!r}"
+            )
         if not 0 <= self.min_geodesic_m <= self.max_geodesic_m:
             raise ValueError(
                 f"EpisodeConfig: need 0 <= min_geodesic_m <= max_geodesic_m, got {self.min_geodesic_m!r}, "
@@ -216,13 +226,14 @@ class ObjectGoal:
 
     @staticmethod
     def from_dict(d: Any, where: str = "") -> ObjectGoal:
-        vps = _list(_get(d, "view_points", where), _where(where, "view_points"))
+        wv = _where(where, "view_points")
+        vps = _list(_get(d, "view_points", where), wv)
         return ObjectGoal(
             object_id=_string(_get(d, "object_id", where), _where(where, "object_id")),
             object_name=_string(_get(d, "object_name", where), _where(where, "object_name")),
             object_category=_string(_get(d, "object_category", where), _where(where, "object_category")),
             position=_floats(_get(d, "position", where), 3, _where(where, "position")),
-            view_points=tuple(ViewPoint.from_dict(v, f"{_where(where, 'view_points')}[{i}]") for i, v in enumerate(vps)),
+            view_points=tuple(ViewPoint.from_dict(v, f"{wv}[{i}]") for i, v in enumerate(vps)),
         )
 
 
@@ -316,14 +327,15 @@ class EpisodeDataset:
         raw_goals = _get(d, "goals_by_category", "")
         if not isinstance(raw_goals, dict):
             raise EpisodeFileError(f"goals_by_category: expected an object, got {type(raw_goals).__name__}")
-        goals = {
-            k: tuple(ObjectGoal.from_dict(g, f"goals_by_category[{k!r}][{i}]") for i, g in enumerate(_list(v, f"goals_by_category[{k!r}]")))
-            for k, v in raw_goals.items()
-        }
+        goals = {}
+        for key, items in raw_goals.items():
+            where = f"goals_by_category[{key!r}]"
+            goals[key] = tuple(ObjectGoal.from_dict(g, f"{where}[{i}]") for i, g in enumerate(_list(items, where)))
         tables = {}
         for name in ("category_to_task_category_id", "category_to_scene_annotation_category_id"):
             table = d.get(name, GOAL_TASK_IDS)
-            if not isinstance(table, dict) or not all(isinstance(v, int) and not isinstance(v, bool) for v in table.values()):
+            values = table.values() if isinstance(table, dict) else [None]
+            if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
                 raise EpisodeFileError(f"{name}: expected an object mapping category names to integers, got {table!r}")
             tables[name] = dict(table)
         for i, e in enumerate(episodes):
@@ -346,17 +358,24 @@ class GoalSet:
 
     ``objects``: goal objects with at least one view point. ``object_view_points``: per object,
     the (rows, cols) bool mask of its full view-point set. ``view_points``: their union.
-    ``distance``: (rows, cols) float metres, geodesic distance to the nearest view point (inf
-    where unreachable).
+    ``distance`` (computed on first use, one fast-marching run): (rows, cols) float metres,
+    geodesic distance to the nearest view point, inf where unreachable.
     """
 
     house_id: str
     category: str
-    frame: GridFrame
+    navgrid: NavGrid
     objects: list[HouseObject]
     object_view_points: list[np.ndarray]
     view_points: np.ndarray
-    distance: np.ndarray
+
+    @property
+    def frame(self) -> GridFrame:
+        return self.navgrid.frame
+
+    @functools.cached_property
+    def distance(self) -> np.ndarray:
+        return geodesic_distance_field(self.navgrid, self.view_points)
 
     def closest_object(self, x: float, z: float) -> HouseObject | None:
         """The goal object whose view points are geodesically nearest to world (x, z), None if
@@ -369,10 +388,13 @@ class GoalSet:
         r, c = int(row), int(col)
         while d[r, c] > 0:
             # A fast-marching cell gets its value from smaller 4-neighbours, so one is always lower.
-            steps = [(r + dr, c + dc) for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)) if 0 <= r + dr < rows and 0 <= c + dc < cols]
+            steps = [(r + dr, c + dc) for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))
+                     if 0 <= r + dr < rows and 0 <= c + dc < cols]
             nr, nc = min(steps, key=lambda rc: d[rc])
             if not d[nr, nc] < d[r, c]:
-                raise RuntimeError(f"goal distance field of {self.house_id!r}/{self.category} has a local minimum at cell ({r}, {c})")
+                raise RuntimeError(
+                    f"goal distance field of {self.house_id!r}/{self.category} has a local minimum at cell ({r}, {c})"
+                )
             r, c = nr, nc
         return next(obj for obj, mask in zip(self.objects, self.object_view_points) if mask[r, c])
 
@@ -400,8 +422,7 @@ def view_point_mask(navgrid: NavGrid, obj: HouseObject, radius_m: float) -> np.n
 
 
 def build_goal_set(house: House, navgrid: NavGrid, category: str, config: EpisodeConfig | None = None) -> GoalSet:
-    """Goals of ``category`` (a key of GOAL_CATEGORIES) in ``house``: view points and the
-    distance field (one fast-marching run)."""
+    """Goals of ``category`` (a key of GOAL_CATEGORIES) in ``house`` with their view points."""
     config = config or EpisodeConfig()
     if category not in GOAL_CATEGORIES:
         raise ValueError(f"unknown goal category {category!r}; expected one of {sorted(GOAL_CATEGORIES)}")
@@ -412,7 +433,7 @@ def build_goal_set(house: House, navgrid: NavGrid, category: str, config: Episod
             objects.append(obj)
             masks.append(mask)
     union = np.any(masks, axis=0) if masks else np.zeros(navgrid.frame.shape, dtype=bool)
-    return GoalSet(house.id, category, navgrid.frame, objects, masks, union, geodesic_distance_field(navgrid, union))
+    return GoalSet(house.id, category, navgrid, objects, masks, union)
 
 
 def distance_to_goal(goals: GoalSet, x: float, z: float) -> float:
@@ -458,8 +479,10 @@ def _house_rng(seed: int, house_id: str) -> np.random.Generator:
     return np.random.default_rng(int.from_bytes(digest[:16], "little"))
 
 
-def _round(values: Iterable[float], decimals: int) -> tuple[float, ...]:
-    return tuple(round(float(v), decimals) + 0.0 for v in values)  # + 0.0 turns -0.0 into 0.0
+def _rounded(values, decimals: int) -> tuple:
+    """Values rounded for the file (``+ 0.0`` turns -0.0 into 0.0); tuples of floats, nested for 2-D input."""
+    arr = np.round(np.asarray(values, dtype=float), decimals) + 0.0
+    return tuple(map(tuple, arr.tolist())) if arr.ndim == 2 else tuple(arr.tolist())
 
 
 def _object_goal(goals: GoalSet, i: int, stride: int) -> ObjectGoal:
@@ -469,12 +492,11 @@ def _object_goal(goals: GoalSet, i: int, stride: int) -> ObjectGoal:
     if not keep.any():  # a thin band of view points can miss the lattice: keep one
         keep[0] = True
     xs, zs = goals.frame.to_world(rows[keep], cols[keep])
-    ox, oz = float(obj.center[0]), float(obj.center[2])
-    rotations = yaws_to_quaternions(np.arctan2(ox - xs, oz - zs))  # each view point faces the object
-    view_points = tuple(
-        ViewPoint(_round((x, 0.0, z), _POS_DECIMALS), _round(q, _ROT_DECIMALS)) for x, z, q in zip(xs, zs, rotations)
-    )
-    return ObjectGoal(obj.id, obj.asset_id, goals.category, _round(obj.center, _POS_DECIMALS), view_points)
+    positions = _rounded(np.stack([xs, np.zeros_like(xs), zs], axis=1), _POS_DECIMALS)
+    # each view point faces the object
+    rotations = _rounded(yaws_to_quaternions(np.arctan2(obj.center[0] - xs, obj.center[2] - zs)), _ROT_DECIMALS)
+    view_points = tuple(ViewPoint(p, q) for p, q in zip(positions, rotations))
+    return ObjectGoal(obj.id, obj.asset_id, goals.category, _rounded(obj.center, _POS_DECIMALS), view_points)
 
 
 def sample_house_episodes(
@@ -483,31 +505,40 @@ def sample_house_episodes(
     """Up to ``per_house`` episodes in one house (none when no goal category is reachable within
     the distance bounds) and the house's goals by :func:`goals_key`.
 
-    Each episode picks a category uniformly among the eligible ones, a start cell uniformly
-    among navigable cells (of the largest component, if so configured) whose geodesic distance
-    to the category's view points lies in [min_geodesic_m, max_geodesic_m], and a uniform yaw."""
+    Each episode picks a category uniformly among the eligible ones (view points reachable from
+    a start cell within the distance bounds), a start cell uniformly among the navigable cells
+    (of the largest component, if so configured) whose geodesic distance to the category's view
+    points lies in [min_geodesic_m, max_geodesic_m], and a uniform yaw. Distance fields are
+    computed only for the categories drawn."""
     config = cache.config
     rng = _house_rng(seed, house.id)
     navgrid = cache.navgrid(house)
     allowed = navgrid.largest_component() if config.start_in_largest_component else navgrid.navigable
     goals_by_key: dict[str, tuple[ObjectGoal, ...]] = {}
-    eligible: list[tuple[GoalSet, np.ndarray]] = []
+    pending: list[GoalSet] = []  # categories not yet found ineligible
     for category in GOAL_CATEGORIES:
         goals = cache.goals(house, category)
-        if not goals.objects:
-            continue
-        goals_by_key[goals_key(house.id, category)] = tuple(
-            _object_goal(goals, i, config.view_point_stride_cells) for i in range(len(goals.objects))
-        )
-        d = goals.distance
-        cells = np.flatnonzero(allowed & (d >= config.min_geodesic_m) & (d <= config.max_geodesic_m))
-        if cells.size:
-            eligible.append((goals, cells))
+        if goals.objects:
+            goals_by_key[goals_key(house.id, category)] = tuple(
+                _object_goal(goals, i, config.view_point_stride_cells) for i in range(len(goals.objects))
+            )
+            pending.append(goals)
+    starts: dict[str, np.ndarray] = {}  # category -> flat indices of its start cells
     episodes = []
-    for i in range(per_house if eligible else 0):
-        goals, cells = eligible[int(rng.integers(len(eligible)))]
-        cell = int(cells[rng.integers(cells.size)])
-        row, col = np.unravel_index(cell, navgrid.frame.shape)
+    for i in range(per_house):
+        while pending:
+            goals = pending[int(rng.integers(len(pending)))]
+            if goals.category not in starts:
+                d = goals.distance
+                within = (d >= config.min_geodesic_m) & (d <= config.max_geodesic_m)
+                starts[goals.category] = np.flatnonzero(allowed & within)
+            if starts[goals.category].size:
+                break
+            pending.remove(goals)
+        else:
+            break
+        cells = starts[goals.category]
+        row, col = np.unravel_index(int(cells[rng.integers(cells.size)]), navgrid.frame.shape)
         x, z = (float(v) for v in navgrid.frame.to_world(row, col))
         yaw = float(rng.uniform(-math.pi, math.pi))
         closest = goals.closest_object(x, z)
@@ -515,8 +546,8 @@ def sample_house_episodes(
             Episode(
                 episode_id=f"{house.id}:{i}",
                 scene_id=house.id,
-                start_position=_round((x, 0.0, z), _POS_DECIMALS),
-                start_rotation=_round(yaw_to_quaternion(yaw), _ROT_DECIMALS),
+                start_position=_rounded((x, 0.0, z), _POS_DECIMALS),
+                start_rotation=_rounded(yaw_to_quaternion(yaw), _ROT_DECIMALS),
                 object_category=goals.category,
                 geodesic_distance=round(float(goals.distance[row, col]), _POS_DECIMALS),
                 euclidean_distance=round(math.hypot(closest.center[0] - x, closest.center[2] - z), _POS_DECIMALS),

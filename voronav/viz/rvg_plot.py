@@ -48,11 +48,11 @@ def plot_rvg(ax: Axes, rvg: RVG, explored: np.ndarray, obstacle: np.ndarray, *, 
     """
     ax.imshow(map_image(explored, obstacle), cmap="gray", vmin=0, vmax=1, origin=origin, interpolation="nearest")
     r0, c0 = rvg.origin
-    h, w = rvg.skeleton.shape
+    h, w = (n * rvg.work_factor for n in rvg.skeleton.shape)  # work grid, in map cells
     extent = (c0 - 0.5, c0 + w - 0.5, r0 + h - 0.5, r0 - 0.5) if origin == "upper" else \
         (c0 - 0.5, c0 + w - 0.5, r0 - 0.5, r0 + h - 0.5)
     if show_skeleton and rvg.skeleton.any():
-        overlay = np.zeros((h, w, 4))
+        overlay = np.zeros((*rvg.skeleton.shape, 4))
         overlay[rvg.skeleton] = SKELETON_RGBA
         ax.imshow(overlay, origin=origin, extent=extent, interpolation="nearest")
     for e in rvg.edges:

@@ -1,0 +1,213 @@
+"""Gymnasium-style ObjectNav environment over one house of the built-in simulator.
+
+Observations follow Habitat's ObjectNav sensor names: ``rgb`` (H, W, 3) uint8,
+``depth`` (H, W, 1) float32 metres (0 = no reading), ``semantic`` (H, W) int32 class
+label ids (see :class:`~voronav.sim.categories.LabelVocabulary`), ``gps`` (2,) float32
+(forward, right) metres from the episode start in the start's frame, ``compass`` (1,)
+float32 heading change since the start in radians, positive to the left (Habitat's
+sign), ``objectgoal`` (1,) int64 task category id, plus ``instance`` (H, W) int32 and
+``pose`` (4,) float32 world (x, z, yaw, tilt).
+
+Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 LookUp,
+5 LookDown. Another backend (Habitat) can implement the same reset/step contract.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from voronav.geometry.camera import CameraConfig
+from voronav.geometry.pose import Pose, wrap_angle
+from voronav.sim.assets import load_asset_database
+from voronav.sim.categories import GOAL_TASK_IDS, LabelVocabulary
+from voronav.sim.episodes import Episode, EpisodeConfig, GoalDistanceCache
+from voronav.sim.house import House
+from voronav.sim.navgrid import try_move
+from voronav.sim.renderer import Frame, Renderer
+from voronav.sim.scene import build_scene_mesh
+
+STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(6)
+ACTION_NAMES = ("stop", "move_forward", "turn_left", "turn_right", "look_up", "look_down")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Agent motion and episode limits (Habitat ObjectNav challenge 2022 defaults)."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    forward_m: float = 0.25
+    turn_deg: float = 30.0
+    tilt_step_deg: float = 30.0
+    # LookUp/LookDown stop at these tilts (degrees, > 0 looks up).
+    min_tilt_deg: float = -60.0
+    max_tilt_deg: float = 60.0
+    max_steps: int = 500
+    # Habitat's ObjectNav reward: progress in geodesic distance + slack per step + success bonus.
+    slack_reward: float = -0.01
+    success_reward: float = 2.5
+
+
+def label_vocabulary() -> LabelVocabulary:
+    """The simulator's semantic label ids: structure classes, then every ProcTHOR object type."""
+    return LabelVocabulary(load_asset_database().object_types)
+
+
+@dataclass
+class EpisodeState:
+    """What happened so far in the current episode (positions in world metres)."""
+
+    episode: Episode
+    pose: Pose
+    start: Pose
+    steps: int = 0
+    collisions: int = 0
+    forward_steps: int = 0
+    path_length_m: float = 0.0
+    distance_to_goal_m: float = math.inf
+    stopped: bool = False
+    success: bool = False
+    collided: bool = False
+
+
+class ObjectNavEnv(gymnasium.Env):
+    """ObjectNav in one house. Pass the episode with ``reset(options={"episode": ep})``.
+
+    Building an env costs a scene mesh, a BVH and the navigable grid, so make one per house
+    and run all of that house's episodes in it. ``goal_cache`` may be shared between envs
+    (it keys its grids and fields by house id).
+    """
+
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(
+        self,
+        house: House,
+        config: EnvConfig | None = None,
+        episode_config: EpisodeConfig | None = None,
+        goal_cache: GoalDistanceCache | None = None,
+    ):
+        self.house = house
+        self.config = config or EnvConfig()
+        self.goal_cache = goal_cache or GoalDistanceCache(episode_config or EpisodeConfig())
+        self.episode_config = self.goal_cache.config
+        self.vocab = label_vocabulary()
+        self.mesh = build_scene_mesh(house, self.vocab)
+        self.renderer = Renderer(self.mesh, self.config.camera)
+        self.navgrid = self.goal_cache.navgrid(house)
+        self.state: EpisodeState | None = None
+        cam = self.config.camera
+        h, w = cam.height, cam.width
+        self.action_space = spaces.Discrete(6)
+        self.observation_space = spaces.Dict(
+            {
+                "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
+                "depth": spaces.Box(0.0, cam.max_depth_m, (h, w, 1), np.float32),
+                "semantic": spaces.Box(0, len(self.vocab) - 1, (h, w), np.int32),
+                "instance": spaces.Box(0, len(house.objects), (h, w), np.int32),
+                "gps": spaces.Box(-np.inf, np.inf, (2,), np.float32),
+                "compass": spaces.Box(-np.pi, np.pi, (1,), np.float32),
+                "objectgoal": spaces.Box(0, len(GOAL_TASK_IDS) - 1, (1,), np.int64),
+                "pose": spaces.Box(-np.inf, np.inf, (4,), np.float32),
+            }
+        )
+        self.last_frame: Frame | None = None
+
+    # -- gymnasium API ---------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        episode = (options or {}).get("episode")
+        if not isinstance(episode, Episode):
+            raise ValueError("ObjectNavEnv.reset needs options={'episode': Episode}")
+        if episode.scene_id != self.house.id:
+            raise ValueError(f"episode {episode.episode_id!r} is in scene {episode.scene_id!r}, this env holds {self.house.id!r}")
+        x, _, z = episode.start_position
+        start = Pose(x, z, episode.start_yaw, 0.0)
+        self.state = EpisodeState(episode=episode, pose=start, start=start)
+        self.state.distance_to_goal_m = self._distance_to_goal(start)
+        return self._observe(), self._info()
+
+    def step(self, action: int):
+        s = self.state
+        if s is None:
+            raise RuntimeError("call reset() before step()")
+        if s.stopped or s.steps >= self.config.max_steps:
+            raise RuntimeError(f"episode {s.episode.episode_id!r} is over; call reset()")
+        action = int(action)
+        if not 0 <= action < 6:
+            raise ValueError(f"action must be an integer in 0..5 ({', '.join(ACTION_NAMES)}), got {action}")
+        cfg = self.config
+        p = s.pose
+        s.collided = False
+        if action == STOP:
+            s.stopped = True
+        elif action == MOVE_FORWARD:
+            x, z, s.collided = try_move(self.navgrid, p.x, p.z, p.yaw, cfg.forward_m)
+            s.path_length_m += math.hypot(x - p.x, z - p.z)
+            s.forward_steps += 1
+            s.collisions += int(s.collided)
+            s.pose = Pose(x, z, p.yaw, p.tilt)
+        elif action in (TURN_LEFT, TURN_RIGHT):
+            turn = math.radians(cfg.turn_deg) * (1 if action == TURN_RIGHT else -1)
+            s.pose = Pose(p.x, p.z, wrap_angle(p.yaw + turn), p.tilt)
+        else:
+            tilt = math.degrees(p.tilt) + cfg.tilt_step_deg * (1 if action == LOOK_UP else -1)
+            tilt = min(max(tilt, cfg.min_tilt_deg), cfg.max_tilt_deg)
+            s.pose = Pose(p.x, p.z, p.yaw, math.radians(tilt))
+        s.steps += 1
+        previous = s.distance_to_goal_m
+        s.distance_to_goal_m = self._distance_to_goal(s.pose)
+        s.success = s.stopped and s.distance_to_goal_m <= self.episode_config.success_distance_m
+        progress = previous - s.distance_to_goal_m if math.isfinite(previous) and math.isfinite(s.distance_to_goal_m) else 0.0
+        reward = progress + cfg.slack_reward + (cfg.success_reward if s.success else 0.0)
+        truncated = not s.stopped and s.steps >= cfg.max_steps
+        return self._observe(), float(reward), s.stopped, truncated, self._info()
+
+    def render(self) -> np.ndarray | None:
+        return None if self.last_frame is None else self.last_frame.rgb
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def _distance_to_goal(self, pose: Pose) -> float:
+        return self.goal_cache.distance_to_goal(self.house, self.state.episode.object_category, pose.x, pose.z)
+
+    def _observe(self) -> dict:
+        s = self.state
+        frame = self.renderer.render(s.pose)
+        self.last_frame = frame
+        dx, dz = s.pose.x - s.start.x, s.pose.z - s.start.z
+        fx, fz = s.start.forward
+        forward = dx * fx + dz * fz
+        right = dx * fz - dz * fx  # right = (cos yaw, -sin yaw) = (fz, -fx)
+        return {
+            "rgb": frame.rgb,
+            "depth": frame.depth[..., None],
+            "semantic": frame.semantic,
+            "instance": frame.instance,
+            "gps": np.array([forward, right], dtype=np.float32),
+            "compass": np.array([-wrap_angle(s.pose.yaw - s.start.yaw)], dtype=np.float32),
+            "objectgoal": np.array([GOAL_TASK_IDS[s.episode.object_category]], dtype=np.int64),
+            "pose": np.array([s.pose.x, s.pose.z, s.pose.yaw, s.pose.tilt], dtype=np.float32),
+        }
+
+    def _info(self) -> dict:
+        s = self.state
+        return {
+            "episode_id": s.episode.episode_id,
+            "scene_id": s.episode.scene_id,
+            "object_category": s.episode.object_category,
+            "distance_to_goal": s.distance_to_goal_m,
+            "geodesic_distance": s.episode.geodesic_distance,
+            "success": s.success,
+            "stopped": s.stopped,
+            "collided": s.collided,
+            "collisions": s.collisions,
+            "forward_steps": s.forward_steps,
+            "steps": s.steps,
+            "path_length": s.path_length_m,
+        }
