@@ -14,6 +14,7 @@ import json
 import os
 import platform
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--downscale", type=int, default=4, help="second size = full size / this (160x120)")
-    parser.add_argument("--repeats", type=int, default=3, help="passes through the views")
+    parser.add_argument("--repeats", type=int, default=1, help="passes through the views")
     parser.add_argument("--cpu", type=int, default=None,
                         help="pin to this CPU (default: the first allowed one); -1 leaves affinity alone")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -79,7 +80,10 @@ def main(argv: list[str] | None = None) -> int:
               "cpu": cpu if cpu >= 0 else "unpinned", "machine": platform.processor() or platform.machine(),
               "python": sys.version.split()[0]}
     for cam in (camera, camera.scaled(args.downscale)):
-        result[f"render_ms_{cam.width}x{cam.height}"] = round(median_render_ms(Renderer(mesh, cam), poses, args.repeats), 3)
+        renderer = Renderer(mesh, cam)
+        size = f"{cam.width}x{cam.height}"
+        result[f"render_ms_{size}"] = round(median_render_ms(renderer, poses, args.repeats), 3)
+        result[f"render_cpu_ms_{size}"] = round(median_render_ms(renderer, poses, args.repeats, time.thread_time), 3)
     if args.json:
         print(json.dumps(result))
     else:

@@ -24,7 +24,7 @@ def _cmd_episodes(args: argparse.Namespace) -> int:
 
     settings = load_settings(args.config, args.set)
     houses = load_houses(args.houses)
-    dataset = sample_episodes(houses, args.per_house, args.seed, settings.episodes, settings.navgrid)
+    dataset = sample_episodes(houses, args.per_house, args.seed, settings.episodes)
     save_episodes(dataset, args.out)
     print(f"wrote {len(dataset.episodes)} episodes from {len(houses)} houses to {args.out}")
     return 0

@@ -5,9 +5,10 @@
   does not already overlook. Dead ends adjacent to unexplored space are never pruned, and
   a junction keeps its longest dead end when all its branches are dead ends;
 - proximate nodes are merged: an edge shorter than ``merge_cells`` between two nodes that
-  are not dead ends is contracted, shortest first; the node with the larger clearance (the
-  more open place) survives and the other's edges are extended along the contracted one,
-  so every edge path still runs node to node;
+  are not dead ends (or between two dead ends: a lone short edge) is contracted, shortest
+  first; the node with the larger clearance (the more open place) survives and the
+  other's edges are extended along the contracted one, so every edge path still runs node
+  to node. The middle node of a split loop is never merged (that would re-form the loop);
 - a node left with two edges to two different nodes is dissolved into one edge;
 - the graph keeps no self-loop: a loop (around an obstacle) is split at its middle pixel
   into two parallel edges through a new node, a loop shorter than twice ``merge_cells``
@@ -104,7 +105,8 @@ def merge_close_nodes(graph: nx.MultiGraph, merge_cells: float, props: NodeProps
         short = [
             (d["length"], u, v, k)
             for u, v, k, d in graph.edges(keys=True, data=True)
-            if u != v and d["length"] < merge_cells and _mergeable(graph, u) and _mergeable(graph, v)
+            if u != v and d["length"] < merge_cells
+            and ((_mergeable(graph, u) and _mergeable(graph, v)) or graph.degree(u) == graph.degree(v) == 1)
         ]
         if not short:
             return merged

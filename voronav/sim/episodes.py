@@ -352,7 +352,7 @@ class EpisodeDataset:
 # --- goals and distances ------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(eq=False)  # holds arrays: compare by identity
 class GoalSet:
     """The goals of one category in one house, on the house's navigable grid.
 
@@ -527,14 +527,15 @@ def sample_house_episodes(
     episodes = []
     for i in range(per_house):
         while pending:
-            goals = pending[int(rng.integers(len(pending)))]
+            k = int(rng.integers(len(pending)))
+            goals = pending[k]
             if goals.category not in starts:
                 d = goals.distance
                 within = (d >= config.min_geodesic_m) & (d <= config.max_geodesic_m)
                 starts[goals.category] = np.flatnonzero(allowed & within)
             if starts[goals.category].size:
                 break
-            pending.remove(goals)
+            pending.pop(k)
         else:
             break
         cells = starts[goals.category]
@@ -562,6 +563,7 @@ def sample_episodes(
     per_house: int,
     seed: int,
     config: EpisodeConfig | None = None,
+    *,
     cache: GoalDistanceCache | None = None,
 ) -> EpisodeDataset:
     """``per_house`` episodes in each house (see :func:`sample_house_episodes`), deterministic

@@ -205,8 +205,8 @@ def geodesic_distance_field(navgrid: NavGrid, goal_mask: np.ndarray) -> np.ndarr
 
     Goal cells get phi = -1 and other navigable cells +1, so fast marching puts the zero level
     set halfway between a goal cell centre and its neighbours; adding half a cell outside the
-    goal gives distances to goal cell centres (second order FMM: errors of a few hundredths of
-    a cell per cell travelled at worst, measured on diagonals)."""
+    goal gives distances to goal cell centres (second order FMM; measured in open space: within
+    0.1 cell along the axes and 0.2 cell after 68 cells along the diagonal)."""
     goal_mask = np.asarray(goal_mask, dtype=bool)
     if goal_mask.shape != navgrid.navigable.shape:
         raise ValueError(f"goal_mask has shape {goal_mask.shape}, expected the grid's {navgrid.navigable.shape}")

@@ -19,7 +19,7 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
@@ -145,16 +145,19 @@ class Renderer:
         )
 
 
-def median_render_ms(renderer: Renderer, poses: Sequence[Pose], repeats: int = 1) -> float:
-    """Median wall-clock milliseconds of one :meth:`Renderer.render` call over ``repeats``
-    passes through ``poses`` (after one untimed warm-up frame)."""
+def median_render_ms(
+    renderer: Renderer, poses: Sequence[Pose], repeats: int = 1, clock: Callable[[], float] = time.perf_counter
+) -> float:
+    """Median milliseconds of one :meth:`Renderer.render` call over ``repeats`` passes
+    through ``poses``, after one untimed warm-up frame. ``clock`` (seconds) is wall time by
+    default; ``time.thread_time`` gives CPU time, steadier on a shared machine."""
     if not poses:
         raise ValueError("median_render_ms needs at least one pose")
     renderer.render(poses[0])
     times = []
     for _ in range(repeats):
         for pose in poses:
-            t0 = time.perf_counter()
+            t0 = clock()
             renderer.render(pose)
-            times.append(1000.0 * (time.perf_counter() - t0))
+            times.append(1000.0 * (clock() - t0))
     return statistics.median(times)

@@ -1,0 +1,129 @@
+"""Graph structure of the RVG on synthetic maps with known answers (10 cm cells, no coarsening)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from voronav.graph.config import RVGConfig
+from voronav.graph.rvg import extract_rvg
+from voronav.graph.synthetic import FREE, house_map, masks, paint_map
+
+CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1)
+
+
+def rvg_of(occ, agent, cfg=CFG):
+    explored, obstacle = masks(occ)
+    return extract_rvg(explored, obstacle, agent, cfg)
+
+
+def degrees(rvg):
+    return sorted(n.degree for n in rvg.nodes)
+
+
+def cycle_rank(rvg):
+    """Independent cycles of the (connected) graph: edges - nodes + 1."""
+    return len(rvg.edges) - len(rvg.nodes) + 1
+
+
+PLUS = paint_map((61, 61), [(25, 5, 35, 56), (5, 25, 56, 35)])  # arms 1 m wide, ends 2.5 m from (30, 30)
+T_MAP = paint_map((61, 61), [(25, 5, 35, 56), (30, 25, 56, 35)])
+
+
+def test_plus_corridor_has_one_junction_and_four_ends():
+    rvg = rvg_of(PLUS, (30, 30))
+    assert degrees(rvg) == [1, 1, 1, 1, 4]
+    (junction,) = [n for n in rvg.nodes if n.degree == 4]
+    assert np.hypot(junction.row - 29.5, junction.col - 29.5) <= 2
+    ends = [n for n in rvg.nodes if n.degree == 1]
+    # One end in each arm, near the corridor's axis.
+    arms = {("N" if n.row < 20 else "S" if n.row > 40 else "W" if n.col < 20 else "E") for n in ends}
+    assert arms == {"N", "S", "W", "E"}
+    for n in ends:
+        assert min(abs(n.row - 29.5), abs(n.col - 29.5)) <= 2
+    assert all(junction.id in (e.u, e.v) for e in rvg.edges)
+
+
+def test_t_junction_has_one_junction_and_three_ends():
+    rvg = rvg_of(T_MAP, (30, 30))
+    assert degrees(rvg) == [1, 1, 1, 3]
+    assert cycle_rank(rvg) == 0
+
+
+def test_room_with_pillar_gives_a_loop_around_it():
+    with_pillar = rvg_of(paint_map((50, 50), [(5, 5, 45, 45)], obstacles=[(20, 20, 30, 30)]), (10, 10))
+    without = rvg_of(paint_map((50, 50), [(5, 5, 45, 45)]), (10, 10))
+    assert cycle_rank(with_pillar) == 1
+    assert cycle_rank(without) == 0
+    cells = np.concatenate([e.path for e in with_pillar.edges])
+    in_row = cells[cells[:, 0] == 25][:, 1]
+    in_col = cells[cells[:, 1] == 25][:, 0]
+    assert in_row.min() < 20 and in_row.max() >= 30  # the loop passes left and right of the pillar
+    assert in_col.min() < 20 and in_col.max() >= 30  # and above and below it
+
+
+# A corridor with a branch up at column 27 and a branch down at column 31: two junctions 0.4 m apart.
+STAGGERED = paint_map((61, 70), [(25, 5, 35, 65), (5, 22, 30, 32), (30, 26, 56, 36)])
+
+
+def test_nodes_closer_than_merge_threshold_become_one():
+    merged = rvg_of(STAGGERED, (30, 10), RVGConfig(cell_m=0.1, work_cell_m=0.1, merge_dist_m=0.5))
+    apart = rvg_of(STAGGERED, (30, 10), RVGConfig(cell_m=0.1, work_cell_m=0.1, merge_dist_m=0.2))
+    assert degrees(merged) == [1, 1, 1, 1, 4]
+    assert degrees(apart) == [1, 1, 1, 1, 3, 3]
+    j1, j2 = [n for n in apart.nodes if n.degree == 3]
+    assert np.hypot(j1.row - j2.row, j1.col - j2.col) * 0.1 < 0.5
+
+
+# A corridor (rows 20-29) with a 0.3 m deep alcove above at columns 15-22 and a 2 m side corridor below.
+PRUNE = paint_map((50, 80), [(20, 5, 30, 75), (17, 15, 20, 23), (30, 50, 50, 58)], wall_cells=2)
+
+
+def test_short_dead_end_is_pruned_and_long_one_kept():
+    rvg = rvg_of(PRUNE, (25, 10))
+    assert not [n for n in rvg.nodes if n.row < 21]  # nothing left in the alcove
+    assert [n for n in rvg.nodes if n.degree == 1 and n.row > 42 and 50 <= n.col < 58]  # side corridor's end
+    strict = rvg_of(PRUNE, (25, 10), RVGConfig(cell_m=0.1, work_cell_m=0.1, prune_length_m=3.0))
+    assert not [n for n in strict.nodes if n.row > 42]  # a threshold above 2 m prunes the side corridor too
+
+
+def test_edge_paths_run_node_to_node_through_free_cells():
+    occ, agent = house_map(seed=1)  # 5 cm cells, graph on 10 cm work cells
+    rvg = rvg_of(occ, agent, RVGConfig())
+    assert rvg.work_factor == 2 and len(rvg.nodes) >= 4 and rvg.exploratory_paths
+    for e in rvg.edges:
+        u, v = rvg.node(e.u), rvg.node(e.v)
+        assert tuple(e.path[0]) == (u.row, u.col) and tuple(e.path[-1]) == (v.row, v.col)
+        steps = np.abs(np.diff(e.path, axis=0)).max(axis=1)
+        assert (steps == 1).all()  # 8-connected, every step moves
+        assert e.length_m == pytest.approx(np.hypot(*np.diff(e.path, axis=0).T).sum() * 0.05, rel=1e-6)
+        assert (occ[e.path[:, 0], e.path[:, 1]] == FREE).mean() > 0.95
+    for n in rvg.nodes:
+        assert occ[n.row, n.col] == FREE
+    assert sum(n.role == "agent" for n in rvg.nodes) == 1
+
+
+def test_result_follows_the_map_under_a_shift_and_is_deterministic():
+    small = rvg_of(T_MAP, (30, 30))
+    big = np.zeros((200, 150), dtype=np.int8)
+    big[100:161, 40:101] = T_MAP
+    shifted = rvg_of(big, (130, 70))
+    assert [(n.row - 100, n.col - 40, n.role, n.degree) for n in shifted.nodes] == \
+        [(n.row, n.col, n.role, n.degree) for n in small.nodes]
+    assert [e.length_m for e in shifted.edges] == [e.length_m for e in small.edges]
+    again = rvg_of(big, (130, 70))
+    assert [(n.row, n.col) for n in again.nodes] == [(n.row, n.col) for n in shifted.nodes]
+    # The work covered the explored part, not the whole map.
+    assert shifted.origin[0] >= 95 and shifted.skeleton.shape[0] <= 70
+
+
+def test_coarse_work_grid_keeps_the_topology():
+    # The plus at 5 cm cells (122 x 122) on 10 cm work cells.
+    fine = np.kron(PLUS, np.ones((2, 2), dtype=np.int8))
+    rvg = rvg_of(fine, (60, 60), RVGConfig(cell_m=0.05, work_cell_m=0.1))
+    assert rvg.work_factor == 2
+    assert degrees(rvg) == [1, 1, 1, 1, 4]
+    (junction,) = [n for n in rvg.nodes if n.degree == 4]
+    assert np.hypot(junction.row - 59.5, junction.col - 59.5) <= 4
+    assert rvg.full_mask(rvg.skeleton).shape == fine.shape
+    assert rvg.full_mask(rvg.free)[60, 60] and not rvg.full_mask(rvg.free)[0, 0]

@@ -1,0 +1,92 @@
+import math
+
+import numpy as np
+import pytest
+
+from voronav.geometry.camera import CameraConfig
+from voronav.sim.env import LOOK_DOWN, LOOK_UP, MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, EnvConfig, ObjectNavEnv
+from voronav.sim.episodes import Episode, sample_episodes, yaw_to_quaternion
+from voronav.sim.sources import load_houses
+
+SMALL = EnvConfig(camera=CameraConfig(width=64, height=48), max_steps=20)
+
+
+@pytest.fixture(scope="module")
+def house_and_episode():
+    house = load_houses("generated:1:2")[0]
+    dataset = sample_episodes([house], 1, seed=0)
+    return house, dataset.episodes[0]
+
+
+def test_observations_follow_habitat_names(house_and_episode):
+    house, episode = house_and_episode
+    env = ObjectNavEnv(house, SMALL)
+    obs, info = env.reset(options={"episode": episode})
+    assert set(obs) == {"rgb", "depth", "semantic", "instance", "gps", "compass", "objectgoal", "pose"}
+    assert obs["rgb"].shape == (48, 64, 3) and obs["depth"].shape == (48, 64, 1)
+    assert env.observation_space.contains(obs)
+    np.testing.assert_allclose(obs["gps"], 0.0, atol=1e-6)
+    assert info["distance_to_goal"] == pytest.approx(episode.geodesic_distance, abs=0.06)
+
+
+def test_twelve_turns_return_to_start_heading(house_and_episode):
+    house, episode = house_and_episode
+    env = ObjectNavEnv(house, SMALL)
+    obs0, _ = env.reset(options={"episode": episode})
+    for _ in range(12):
+        obs, *_ = env.step(TURN_RIGHT)
+    assert obs["compass"][0] == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_array_equal(obs["depth"], obs0["depth"])
+    obs, *_ = env.step(TURN_LEFT)
+    assert obs["compass"][0] == pytest.approx(math.radians(30))  # Habitat: left is positive
+
+
+def test_tilt_is_clamped_and_forward_moves_along_heading(house_and_episode):
+    house, episode = house_and_episode
+    env = ObjectNavEnv(house, SMALL)
+    env.reset(options={"episode": episode})
+    for _ in range(3):
+        obs, *_ = env.step(LOOK_UP)
+    assert obs["pose"][3] == pytest.approx(math.radians(60))
+    for _ in range(6):
+        obs, *_ = env.step(LOOK_DOWN)
+    assert obs["pose"][3] == pytest.approx(math.radians(-60))
+    obs, _, _, _, info = env.step(MOVE_FORWARD)
+    moved = math.hypot(*obs["gps"])
+    assert info["collided"] == (moved < 0.25 - 1e-6)
+    if not info["collided"]:
+        assert obs["gps"][0] == pytest.approx(0.25, abs=1e-6) and abs(obs["gps"][1]) < 1e-6
+
+
+def test_walking_into_a_wall_collides_and_counts(house_and_episode):
+    house, episode = house_and_episode
+    env = ObjectNavEnv(house, SMALL)
+    env.reset(options={"episode": episode})
+    collided = 0
+    for _ in range(19):
+        _, _, _, truncated, info = env.step(MOVE_FORWARD)
+        collided += info["collided"]
+    assert collided >= 1 and info["collisions"] == collided  # a house is finite: 19 x 0.25 m hits something
+    assert info["forward_steps"] == 19
+    assert info["path_length"] <= 19 * 0.25 + 1e-9
+    _, _, terminated, truncated, _ = env.step(STOP)
+    assert terminated and not truncated
+    with pytest.raises(RuntimeError, match="over"):
+        env.step(MOVE_FORWARD)
+
+
+def test_stop_at_goal_succeeds_and_bad_input_is_rejected(house_and_episode):
+    house, episode = house_and_episode
+    env = ObjectNavEnv(house, SMALL)
+    goals = env.goal_cache.goals(house, episode.object_category)
+    rows, cols = np.nonzero(goals.view_points)
+    x, z = goals.frame.to_world(rows[0], cols[0])
+    at_goal = Episode("g", house.id, (float(x), 0.0, float(z)), yaw_to_quaternion(0.0), episode.object_category, 0.0, 0.0, "")
+    env.reset(options={"episode": at_goal})
+    _, reward, terminated, _, info = env.step(STOP)
+    assert terminated and info["success"] and reward > 2.0
+    with pytest.raises(ValueError, match="action"):
+        env.reset(options={"episode": episode})
+        env.step(7)
+    with pytest.raises(ValueError, match="scene"):
+        env.reset(options={"episode": Episode("x", "other", (0, 0, 0), (0, 0, 0, 1), "bed", 1, 1, "")})
