@@ -2,9 +2,11 @@
 
 Free space = explored minus obstacles. It is cleaned in four steps: small holes (unexplored
 or obstacle specks enclosed by free space) are filled; the component the agent stands in is
-kept (specks smaller than ``min_component_m2`` are never chosen); its boundary is smoothed
-by a morphological opening, which also cuts slivers and passages narrower than the disk;
-and the component of the agent is kept again. The frontier is the set of unexplored,
+kept; its boundary is smoothed by a morphological opening, which also cuts slivers and
+passages narrower than the disk; and the component of the agent is kept again. Specks
+(components smaller than ``min_component_m2``) are dropped, even one under the agent: an
+agent outside the remaining free space is moved to the nearest free cell within
+``agent_snap_m``, and without one there is no free space. The frontier is the set of unexplored,
 non-obstacle cells bordering the agent's (unsmoothed) free region, so a free-space edge
 against an obstacle is a wall and an edge against unexplored space is a frontier.
 """
@@ -98,19 +100,14 @@ def _snap(candidates: np.ndarray, rc: tuple[int, int], radius_cells: float) -> t
 
 
 def _component_at(mask: np.ndarray, rc: tuple[int, int], radius_cells: float, min_cells: int):
-    """The 4-connected component of ``mask`` holding ``rc`` (or the nearest one of at least
-    ``min_cells`` cells within ``radius_cells``), and the cell chosen; (None, None) if none."""
+    """The 4-connected component of ``mask`` of at least ``min_cells`` cells that holds ``rc``
+    or lies nearest to it within ``radius_cells``, and the cell chosen; (None, None) if none."""
     labels, n = ndi.label(mask)
     if n == 0:
         return None, None
     sizes = np.bincount(labels.ravel())
     sizes[0] = 0
-    big = sizes[labels] >= max(min_cells, 1)
-    r, c = rc
-    h, w = mask.shape
-    # The agent's own component counts even when it is small: it stands there.
-    own = 0 <= r < h and 0 <= c < w and mask[r, c]
-    cell = (int(r), int(c)) if own else _snap(big, rc, radius_cells)
+    cell = _snap(sizes[labels] >= max(min_cells, 1), rc, radius_cells)
     if cell is None:
         return None, None
     return labels == labels[cell], cell

@@ -96,13 +96,13 @@ def objects_along_path(path: np.ndarray, category_maps: np.ndarray, names: Seque
                 continue
             mine = hit_labels == lab
             best = np.argmin(dist[hit_r[mine], hit_c[mine]])
-            br_, bc_ = hit_r[mine][best], hit_c[mine][best]
+            nearest = hit_r[mine][best], hit_c[mine][best]  # the object's cell nearest to the path
             row, col = cells.mean(axis=0) + (br, bc)
             x, z = (float(v) for v in frame.to_world(row, col)) if frame is not None else (None, None)
             found.append(PathObject(
                 category=names[k], channel=k, row=float(row), col=float(col), x=x, z=z,
-                distance_m=float(dist[br_, bc_] * cell_m),
-                path_index=int(index[nr[br_, bc_], nc[br_, bc_]]),
+                distance_m=float(dist[nearest] * cell_m),
+                path_index=int(index[nr[nearest], nc[nearest]]),
                 area_m2=float(len(cells) * cell_m**2),
             ))
     found.sort(key=lambda o: (o.path_index, o.channel))

@@ -44,8 +44,8 @@ def paint_map(shape: tuple[int, int], free: list[Rect], *, obstacles: list[Rect]
 def house_map(*, size_m: float = 10.0, cell_m: float = 0.05, map_m: float = 24.0, seed: int = 0,
               look_in_m: float = 1.5) -> tuple[np.ndarray, tuple[int, int]]:
     """A ``size_m`` square house of four rooms with doors and furniture, centred in a
-    ``map_m`` square map, three rooms explored and the fourth seen only through its door
-    (cells within ``look_in_m`` of the door); returns (occupancy (H, W) int8, agent cell).
+    ``map_m`` square map, three rooms explored and the fourth seen only through its two
+    doors (cells within ``look_in_m`` of a door); returns (occupancy (H, W) int8, agent cell).
 
     Furniture is placed at random (seeded); the agent stands in free space of room 0.
     """
@@ -86,14 +86,15 @@ def house_map(*, size_m: float = 10.0, cell_m: float = 0.05, map_m: float = 24.0
             furniture.append((fr, fc, fr + h, fc + w))
     occ = paint_map((n, n), rooms + doors, obstacles=furniture, wall_cells=wall)
 
-    # Hide the last room except what is seen through its door from room 1.
+    # Hide the last room except what is seen through its doors.
     last = rooms[3]
     hidden = _fill(np.zeros((n, n), dtype=bool), [(last[0] - wall, last[1] - wall, last[2] + wall, last[3] + wall)])
     seen_walls = ndi.binary_dilation(_fill(np.zeros((n, n), dtype=bool), rooms[:3] + doors[:2]),
                                      structure=np.ones((3, 3), bool), iterations=wall)
-    dr, dc = (doors[2][0] + doors[2][2]) / 2, (doors[2][1] + doors[2][3]) / 2
     rr, cc = np.ogrid[:n, :n]
-    seen = (rr - dr) ** 2 + (cc - dc) ** 2 <= c(look_in_m) ** 2
+    seen = np.zeros((n, n), dtype=bool)
+    for d in doors[2:]:
+        seen |= (rr - (d[0] + d[2]) / 2) ** 2 + (cc - (d[1] + d[3]) / 2) ** 2 <= c(look_in_m) ** 2
     occ[hidden & ~seen & ~seen_walls] = UNEXPLORED
 
     free_cells = np.argwhere(occ[rooms[0][0] : rooms[0][2], rooms[0][1] : rooms[0][3]] == FREE)

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 from embreex.mesh_construction import TriangleMesh
 from embreex.rtcore_scene import EmbreeScene
+from numpy.lib.stride_tricks import as_strided
 
 from voronav.geometry.camera import CameraConfig, camera_axes, pixel_rays
 from voronav.geometry.pose import Pose
@@ -38,6 +38,12 @@ class ShadingConfig:
 
     ambient: float = 0.3  # brightness of surfaces seen edge-on, in [0, 1]
     levels: int = 256  # quantisation steps of |cos| (lookup-table size per colour)
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.ambient <= 1.0:
+            raise ValueError(f"ShadingConfig.ambient must be in [0, 1], got {self.ambient}")
+        if self.levels < 2:
+            raise ValueError(f"ShadingConfig.levels must be >= 2, got {self.levels}")
 
 
 @dataclass
@@ -76,8 +82,10 @@ class Renderer:
         TriangleMesh(self._scene, mesh.vertices.astype(np.float32), mesh.triangles.astype(np.int32))
 
         n = camera.width * camera.height
-        self._rays_cam = pixel_rays(camera).reshape(n, 3).astype(np.float32)
-        self._inv_ray_len = (1.0 / np.linalg.norm(self._rays_cam, axis=1)).astype(np.float32)
+        rays = pixel_rays(camera).reshape(n, 3)
+        self._ray_u = np.ascontiguousarray(rays[:, 0], dtype=np.float32)  # camera-frame x (z = 1)
+        self._ray_v = np.ascontiguousarray(rays[:, 1], dtype=np.float32)  # camera-frame y (down)
+        self._inv_ray_len = (1.0 / np.linalg.norm(rays, axis=1)).astype(np.float32)
         # Per-triangle tables get one extra last row for "no hit": Embree reports a miss
         # as primID -1 (RTC_INVALID_GEOMETRY_ID as int32), which indexes that row.
         tri = mesh.vertices[mesh.triangles].astype(np.float64)
@@ -104,6 +112,7 @@ class Renderer:
         self._origin = np.zeros(3, dtype=np.float32)
         self._origins = as_strided(self._origin, shape=(n, 3), strides=(0, self._origin.itemsize), writeable=True)
         self._dirs = np.empty((n, 3), dtype=np.float32)
+        self._tmp = np.empty(n, dtype=np.float32)
         self._shade = np.empty(n, dtype=np.float32)
         self._lut_index = np.empty(n, dtype=np.int32)
 
@@ -111,8 +120,14 @@ class Renderer:
         """Render the view from ``pose``; see :class:`Frame` for the arrays returned."""
         cam = self.camera
         h, w = cam.height, cam.width
+        # World ray directions u * right + v * down + forward, one component at a time: a
+        # matmul would go through BLAS, whose thread pool costs more than it saves here.
         axes = camera_axes(pose.yaw, pose.tilt).astype(np.float32)
-        np.matmul(self._rays_cam, axes.T, out=self._dirs)
+        for j in range(3):
+            np.multiply(self._ray_u, axes[j, 0], out=self._dirs[:, j])
+            np.multiply(self._ray_v, axes[j, 1], out=self._tmp)
+            np.add(self._tmp, axes[j, 2], out=self._tmp)
+            np.add(self._dirs[:, j], self._tmp, out=self._dirs[:, j])
         self._origin[:] = (pose.x, cam.height_m, pose.z)
         hit = self._scene.run(self._origins, self._dirs, output=1)
         prim, tfar = hit["primID"], hit["tfar"]
@@ -125,7 +140,8 @@ class Renderer:
         # the triangle's plane, whose distance from the camera is D = |n . (hit - o)| =
         # t |n . d|, so |cos| = |n . d| / |d| = D / (t |d|). D is per triangle (cheap
         # to refresh per frame), which saves a per-pixel normal gather and dot product.
-        self._plane_dist[:-1] = np.abs(self._normal @ self._origin.astype(np.float64) - self._plane_offset)
+        origin = self._origin.astype(np.float64)
+        self._plane_dist[:-1] = np.abs(np.einsum("ij,j->i", self._normal, origin) - self._plane_offset)
         shade = np.take(self._plane_dist, prim, out=self._shade)
         shade *= self._inv_ray_len
         shade /= tfar

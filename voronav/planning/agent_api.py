@@ -1,0 +1,42 @@
+"""What every navigation agent offers the evaluation harness.
+
+The harness creates one agent per worker (``make_agent``), calls ``reset`` at the start of
+each episode and ``act`` once per step with the environment's observation, until the
+agent returns Stop or the step limit is hit; then it reads ``stats`` for the results file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+
+@dataclass
+class AgentStats:
+    """What the agent knows about its own episode, for RESULTS.jsonl and the failure taxonomy.
+
+    ``target_cells``: (row, col) cells of its map it took for the target (empty if none), in
+    the map's grid; ``map_grid``: that grid (a GridFrame), so the harness can check the
+    detection against the truth.
+    """
+
+    explored_area_m2: float = 0.0
+    target_detected: bool = False
+    target_world_xz: list[tuple[float, float]] = field(default_factory=list)
+    decisions: int = 0
+    llm_calls: int = 0
+    llm_tokens: int = 0
+    log: list[dict] = field(default_factory=list)  # per decision: what was chosen and why
+
+
+class Agent(Protocol):
+    name: str
+
+    def reset(self, target_category: str, seed: int) -> None:
+        """Start a new episode looking for ``target_category`` (one of the goal categories)."""
+
+    def act(self, observation: dict) -> int:
+        """One action id (voronav.sim.env: 0 Stop .. 5 LookDown) for one observation."""
+
+    def stats(self) -> AgentStats:
+        """Statistics of the current episode so far."""
