@@ -70,6 +70,43 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from voronav.eval.parallel import WorkerError
+    from voronav.eval.runner import EpisodeRunner, default_agent, evaluate, load_benchmark
+    from voronav.settings import load_settings
+
+    settings = load_settings(args.config, args.set)
+    houses, episodes = load_benchmark(settings, args.houses, args.episodes, per_house=args.per_house,
+                                      episode_seed=args.episode_seed, limit=args.limit)
+    agent = args.agent or default_agent()
+    out = args.out or f"results/{agent.replace(':', '.')}.jsonl"
+    runner = EpisodeRunner(agent, settings, args.seed)
+    try:
+        summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
+                           retry_errors=args.retry_errors, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"voronav eval: interrupted; the finished episodes are in {out}, run the same command to resume",
+              file=sys.stderr)
+        return 130
+    except WorkerError as exc:
+        print(f"voronav eval: error: {exc}", file=sys.stderr)
+        return 1
+    print(f"{summary.total} episodes (run {summary.run}): {summary.completed} run now, {summary.skipped} already in "
+          f"{summary.out}, {summary.errors} errors; Success {100 * summary.success:.1f}, SPL {100 * summary.spl:.1f}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from voronav.eval.report import load_results, markdown_report, summarize, write_csv
+
+    summaries = summarize(load_results(args.results))
+    print(markdown_report(summaries), end="")
+    if args.csv:
+        write_csv(summaries, args.csv)
+        print(f"\nwrote {args.csv}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="voronav", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -108,6 +145,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--houses", default=None, help="house source for the benchmark (default: a generated house)")
     p.add_argument("--repeats", type=int, default=30)
     p.set_defaults(func=_cmd_bench)
+
+    p = with_config(sub.add_parser("eval", help="run an agent on ObjectNav episodes, append results to RESULTS.jsonl"))
+    p.add_argument("--houses", default=None,
+                   help="house .json, directory, split .jsonl.gz, or generated:N[:SEED] (default: the embedded "
+                        "benchmark, generated:10:0)")
+    p.add_argument("--episodes", default=None, help="EPISODES.json.gz to run (default: sample --per-house per house)")
+    p.add_argument("--per-house", type=int, default=2, help="episodes sampled per house without --episodes")
+    p.add_argument("--episode-seed", type=int, default=0, help="seed of the episode sampling without --episodes")
+    p.add_argument("--agent", default=None,
+                   help="agent name (default voronav), or MODULE:ATTR of a factory settings -> Agent")
+    p.add_argument("--limit", type=int, default=None, help="run only the first N episodes")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors with --ray)")
+    p.add_argument("--seed", type=int, default=0, help="run seed; each episode's agent seed derives from it")
+    p.add_argument("--ray", default=None, metavar="ADDRESS", help="run on Ray: 'local' or a cluster address")
+    p.add_argument("--retry-errors", action="store_true", help="run again episodes whose result is an error")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default=None, help="RESULTS.jsonl to append to (default: results/<agent>.jsonl)")
+    p.set_defaults(func=_cmd_eval)
+
+    p = sub.add_parser("report", help="Markdown tables (Success, SPL, SCA, SEA, DTG, failures) of results files")
+    p.add_argument("results", nargs="+", help="RESULTS.jsonl files")
+    p.add_argument("--csv", default=None, help="also write the numbers to this CSV file")
+    p.set_defaults(func=_cmd_report)
 
     p = with_config(sub.add_parser("config", help="print the effective settings as YAML"))
     p.set_defaults(func=_cmd_config)

@@ -7,6 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from voronav.config import apply_overrides, load_yaml
+from voronav.planning.agents import AgentConfig
+from voronav.eval.metrics import EvalConfig
 from voronav.sim.env import EnvConfig
 from voronav.sim.episodes import EpisodeConfig
 from voronav.sim.generator import GeneratorConfig
@@ -17,6 +19,8 @@ class Settings:
     env: EnvConfig = field(default_factory=EnvConfig)  # agent, camera, actions, step limit
     episodes: EpisodeConfig = field(default_factory=EpisodeConfig)  # goals, success rule, navigable grid
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)  # procedural houses
+    agent: AgentConfig = field(default_factory=AgentConfig)  # map, RVG, local policy, goal selection
+    eval: EvalConfig = field(default_factory=EvalConfig)  # metric constants, failure-taxonomy thresholds
 
     @property
     def navgrid(self):

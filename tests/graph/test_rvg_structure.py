@@ -54,7 +54,7 @@ def test_room_with_pillar_gives_a_loop_around_it():
     with_pillar = rvg_of(paint_map((50, 50), [(5, 5, 45, 45)], obstacles=[(20, 20, 30, 30)]), (10, 10))
     without = rvg_of(paint_map((50, 50), [(5, 5, 45, 45)]), (10, 10))
     assert cycle_rank(with_pillar) == 1
-    assert cycle_rank(without) == 0
+    assert cycle_rank(without) == 0 and len(without.nodes) == 1  # a closed room is one place
     cells = np.concatenate([e.path for e in with_pillar.edges])
     in_row = cells[cells[:, 0] == 25][:, 1]
     in_col = cells[cells[:, 1] == 25][:, 0]
@@ -85,6 +85,16 @@ def test_short_dead_end_is_pruned_and_long_one_kept():
     assert [n for n in rvg.nodes if n.degree == 1 and n.row > 42 and 50 <= n.col < 58]  # side corridor's end
     strict = rvg_of(PRUNE, (25, 10), RVGConfig(cell_m=0.1, work_cell_m=0.1, prune_length_m=3.0))
     assert not [n for n in strict.nodes if n.row > 42]  # a threshold above 2 m prunes the side corridor too
+
+
+def test_small_room_behind_a_door_keeps_its_node():
+    # A 2.4 x 1.2 m room above the corridor, through a 0.8 m door: its branch is short (1.3 m)
+    # but leads into open space (the room's clearance), so it is no trivial fork.
+    occ = paint_map((45, 80), [(25, 5, 35, 75), (11, 28, 23, 52), (23, 36, 25, 44)])
+    rvg = rvg_of(occ, (30, 10))
+    (room,) = [n for n in rvg.nodes if n.row < 23]
+    assert room.degree == 1 and 12 <= room.row <= 20 and room.clearance_m >= 0.5
+    assert degrees(rvg) == [1, 1, 1, 3]
 
 
 def test_edge_paths_run_node_to_node_through_free_cells():

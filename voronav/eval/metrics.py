@@ -12,7 +12,7 @@ over episodes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -21,6 +21,29 @@ class MetricConfig:
 
     sca_eta: float = 0.1
     sea_gamma: float = 1.0
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Metric constants and how the harness judges sightings and detections for the failure taxonomy."""
+
+    metrics: MetricConfig = field(default_factory=MetricConfig)
+    # A goal object counts as seen in a frame when its pixels with a depth reading of at most
+    # seen_max_depth_m metres cover at least seen_min_fraction of the frame; the check runs on
+    # the frame strided down to about seen_width_px columns.
+    seen_min_fraction: float = 0.001
+    seen_max_depth_m: float = 5.0
+    seen_width_px: int = 160
+    # A detection is correct when at least half of the agent's target points lie within this
+    # many metres of a true goal object's floor footprint (the view-point radius of Habitat).
+    detection_radius_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.seen_min_fraction <= 1.0:
+            raise ValueError(f"EvalConfig.seen_min_fraction must be in [0, 1], got {self.seen_min_fraction!r}")
+        for name in ("seen_max_depth_m", "seen_width_px", "detection_radius_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"EvalConfig.{name} must be > 0, got {getattr(self, name)!r}")
 
 
 def spl(success: bool, geodesic_m: float, path_m: float) -> float:
@@ -48,19 +71,21 @@ def sea(success: bool, explored_m2: float, path_m: float, gamma: float) -> float
     return gamma * math.sqrt(max(explored_m2, 0.0)) / path_m
 
 
-def failure_class(success: bool, target_detected: bool, target_seen: bool) -> str:
+def failure_class(success: bool, target_detected: bool, target_seen: bool, detection_correct: bool | None = None) -> str:
     """Failure taxonomy of appendix B.2 for one episode.
 
     ``target_detected``: the agent believed it found the target (a goal on its map).
     ``target_seen``: a real goal object was in the agent's view at some step.
+    ``detection_correct``: whether what the agent took for the target is a real goal object
+    (None when unknown, e.g. the agent reported no location; then a detection counts as
+    correct when a real target was seen).
     Returns "" on success; "detection" when it went for a false target or overlooked a
     target it saw; "planning" when it had the real target but did not reach it; and
     "exploration" when it never came across the target.
     """
     if success:
         return ""
-    if target_detected and target_seen:
-        return "planning"
-    if target_detected or target_seen:
-        return "detection"
-    return "exploration"
+    if target_detected:
+        correct = target_seen if detection_correct is None else detection_correct
+        return "planning" if correct else "detection"
+    return "detection" if target_seen else "exploration"

@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class Surroundings:
     """Boundary cells of a free-space mask and of its frontier, as k-d trees (None when empty)."""
 
@@ -23,7 +23,7 @@ class Surroundings:
     frontier: cKDTree | None  # frontier cells (unexplored, bordering free space)
 
     @staticmethod
-    def build(free: np.ndarray, frontier: np.ndarray) -> "Surroundings":
+    def build(free: np.ndarray, frontier: np.ndarray) -> Surroundings:
         """From free space and frontier masks (h, w) bool."""
         border = ndi.binary_dilation(free, structure=_EIGHT) & ~free
         b, f = np.argwhere(border), np.argwhere(frontier)

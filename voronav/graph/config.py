@@ -25,16 +25,17 @@ class RVGConfig:
     min_component_m2: float = 0.25  # free components smaller than this are specks: never snapped to
     agent_snap_m: float = 0.5  # an agent outside free space is moved to the nearest free cell within this
     merge_dist_m: float = 0.5  # two non-terminal nodes joined by an edge shorter than this become one
-    prune_length_m: float = 0.75  # a dead end reaching less than this beyond its junction's clearance is pruned
+    prune_length_m: float = 0.75  # a dead end whose free space reaches less than this beyond its junction's is pruned
     frontier_dist_m: float = 0.3  # an end node is exploratory if unexplored space lies within clearance + this
     min_frontier_m: float = 0.2  # frontier fragments with fewer cells than this length are ignored
+    min_unexplored_m2: float = 0.5  # unexplored pockets smaller than this (under furniture) are no frontier
 
     def __post_init__(self) -> None:
         if not (self.cell_m > 0 and math.isfinite(self.cell_m)):
             raise ValueError(f"RVGConfig.cell_m: expected a positive cell size in metres, got {self.cell_m!r}")
         for name in (
             "work_cell_m", "crop_margin_m", "hole_area_m2", "smooth_radius_m", "min_component_m2", "agent_snap_m",
-            "merge_dist_m", "prune_length_m", "frontier_dist_m", "min_frontier_m",
+            "merge_dist_m", "prune_length_m", "frontier_dist_m", "min_frontier_m", "min_unexplored_m2",
         ):
             value = getattr(self, name)
             if not (value >= 0 and math.isfinite(value)):

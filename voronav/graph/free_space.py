@@ -6,9 +6,12 @@ kept; its boundary is smoothed by a morphological opening, which also cuts slive
 passages narrower than the disk; and the component of the agent is kept again. Specks
 (components smaller than ``min_component_m2``) are dropped, even one under the agent: an
 agent outside the remaining free space is moved to the nearest free cell within
-``agent_snap_m``, and without one there is no free space. The frontier is the set of unexplored,
-non-obstacle cells bordering the agent's (unsmoothed) free region, so a free-space edge
-against an obstacle is a wall and an edge against unexplored space is a frontier.
+``agent_snap_m``, and without one there is no free space.
+
+The frontier is the set of unexplored, non-obstacle cells bordering the agent's
+(unsmoothed) free region, so a free-space edge against an obstacle is a wall and an edge
+against unexplored space is a frontier; small unexplored pockets and frontier fragments
+are not frontier (see ``_frontier``).
 """
 
 from __future__ import annotations
@@ -63,13 +66,14 @@ def explored_crop(explored: np.ndarray, agent_rc: tuple[int, int], margin_cells:
     return Crop(r0, c0, r1 - r0, c1 - c0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class FreeSpace:
     """Cleaned free space around the agent, all arrays in the coordinates of the arrays given.
 
     free: (h, w) bool, the smoothed component the agent stands in (all False when none).
     frontier: (h, w) bool, unexplored non-obstacle cells bordering the agent's free region,
-        fragments shorter than ``min_frontier_m`` dropped.
+        pockets smaller than ``min_unexplored_m2`` and fragments shorter than
+        ``min_frontier_m`` dropped.
     agent_rc: the agent's cell, moved onto ``free`` when it stood outside; None when no
         free component lies within ``agent_snap_m``.
     """
@@ -99,15 +103,20 @@ def _snap(candidates: np.ndarray, rc: tuple[int, int], radius_cells: float) -> t
     return int(cells[best, 0] + r0), int(cells[best, 1] + c0)
 
 
+def _sizes(labels: np.ndarray) -> np.ndarray:
+    """Cells per label of a label image; the background (label 0) counts 0."""
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    return sizes
+
+
 def _component_at(mask: np.ndarray, rc: tuple[int, int], radius_cells: float, min_cells: int):
     """The 4-connected component of ``mask`` of at least ``min_cells`` cells that holds ``rc``
     or lies nearest to it within ``radius_cells``, and the cell chosen; (None, None) if none."""
     labels, n = ndi.label(mask)
     if n == 0:
         return None, None
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    cell = _snap(sizes[labels] >= max(min_cells, 1), rc, radius_cells)
+    cell = _snap(_sizes(labels)[labels] >= max(min_cells, 1), rc, radius_cells)
     if cell is None:
         return None, None
     return labels == labels[cell], cell
@@ -130,11 +139,27 @@ def free_space(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, 
     free, cell = _component_at(smooth, agent_rc, snap, min_cells)
     if free is None:
         return empty
-    frontier = ndi.binary_dilation(region, structure=_EIGHT) & ~region & ~explored & ~obstacle
-    min_frontier = int(round(config.cells(config.min_frontier_m)))
-    if min_frontier > 1 and frontier.any():
-        labels, _ = ndi.label(frontier, structure=_EIGHT)
-        sizes = np.bincount(labels.ravel())
-        sizes[0] = 0
-        frontier = sizes[labels] >= min_frontier
-    return FreeSpace(free, frontier, cell)
+    return FreeSpace(free, _frontier(region, explored, obstacle, config), cell)
+
+
+def _large_parts(mask: np.ndarray, min_cells: int, border_is_large: bool = False) -> np.ndarray:
+    """Cells of the 8-connected components of ``mask`` with at least ``min_cells`` cells (or,
+    with ``border_is_large``, touching the array's border: they go on outside it)."""
+    if min_cells <= 1 or not mask.any():
+        return mask
+    labels, _ = ndi.label(mask, structure=_EIGHT)
+    sizes = _sizes(labels)
+    if border_is_large:
+        edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+        sizes[edge[edge > 0]] = min_cells
+    return sizes[labels] >= min_cells
+
+
+def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray, config: RVGConfig) -> np.ndarray:
+    """Unexplored cells bordering ``region``, in unexplored areas of at least ``min_unexplored_m2``
+    or reaching the crop's border (pockets under furniture or between obstacle specks do
+    not count), and in frontier fragments at least ``min_frontier_m`` long."""
+    unexplored = _large_parts(~explored & ~obstacle & ~region, config.area_cells(config.min_unexplored_m2),
+                              border_is_large=True)
+    frontier = ndi.binary_dilation(region, structure=_EIGHT) & unexplored
+    return _large_parts(frontier, int(round(config.cells(config.min_frontier_m))))

@@ -17,7 +17,7 @@ import numpy as np
 from voronav.graph.skeleton_graph import oriented_path
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class GraphPath:
     """A path on the graph, in the working (cropped) cells.
 

@@ -1,9 +1,12 @@
 """Reductions that turn the raw skeleton graph into the RVG (appendix A.1).
 
-- trivial forks are pruned: a dead end (a single-edge node) whose tip reaches less than
-  ``prune_cells`` beyond the clearance disk of its junction leads nowhere the junction
-  does not already overlook. Dead ends adjacent to unexplored space are never pruned, and
-  a junction keeps its longest dead end when all its branches are dead ends;
+- trivial forks are pruned: a dead end (a single-edge node) leads nowhere new when the
+  free disk around its tip (radius: the tip's clearance) reaches less than ``prune_cells``
+  beyond the free disk around its junction, i.e. length + clearance(tip) -
+  clearance(junction) < ``prune_cells``: a room corner or a shallow alcove is pruned, a
+  branch into a room or a side corridor is kept. Dead ends adjacent to unexplored space
+  are never pruned, and a junction keeps its longest dead end when all its branches are
+  dead ends;
 - proximate nodes are merged: an edge shorter than ``merge_cells`` between two nodes that
   are not dead ends (or between two dead ends: a lone short edge) is contracted, shortest
   first; the node with the larger clearance (the more open place) survives and the
@@ -68,7 +71,8 @@ def prune_trivial_forks(graph: nx.MultiGraph, prune_cells: float) -> bool:
         (_, j, data), = graph.edges(n, data=True)
         if graph.degree(j) < 3:
             continue
-        if data["length"] - graph.nodes[j]["clearance"] < prune_cells:
+        reach = data["length"] + graph.nodes[n]["clearance"] - graph.nodes[j]["clearance"]
+        if reach < prune_cells:
             by_junction.setdefault(j, []).append((data["length"], n))
     removed = False
     for j, spurs in by_junction.items():
@@ -81,7 +85,7 @@ def prune_trivial_forks(graph: nx.MultiGraph, prune_cells: float) -> bool:
     return removed
 
 
-def _contract(graph: nx.MultiGraph, u: int, v: int, key: int, props: NodeProps) -> None:
+def _contract(graph: nx.MultiGraph, u: int, v: int, key: int) -> None:
     keep, gone = (u, v) if graph.nodes[u]["clearance"] >= graph.nodes[v]["clearance"] else (v, u)
     bridge = oriented_path(graph.edges[u, v, key], keep)
     graph.remove_edge(u, v, key)
@@ -111,7 +115,7 @@ def merge_close_nodes(graph: nx.MultiGraph, merge_cells: float, props: NodeProps
         if not short:
             return merged
         _, u, v, k = min(short)
-        _contract(graph, u, v, k, props)
+        _contract(graph, u, v, k)
         split_loops(graph, 2 * merge_cells, props)
         merged = True
 

@@ -1,9 +1,10 @@
 """The Reduced Voronoi Graph (paper 3.3, appendix A.1): ``extract_rvg`` and its result.
 
 Pipeline, all on the explored bounding box plus a margin (so cost follows the explored
-area, not the map size), coordinates offset back to the full map at the end:
-free space cleaned (``free_space``) -> GVD skeleton -> raw graph (skan) -> reductions
-(``reduce``) -> node roles (``roles``) -> exploratory paths (``paths``).
+area, not the map size), coarsened to work cells of about ``work_cell_m`` (``work_grid``),
+results mapped back to full-map cells at the end: free space cleaned (``free_space``) ->
+GVD skeleton -> raw graph (skan) -> reductions (``reduce``) -> node roles (``roles``) ->
+exploratory paths (``paths``).
 
 Degenerate inputs give an empty RVG (no nodes, ``agent_node`` None) instead of an error:
 nothing explored, no free space, or an agent cell that is neither in free space nor within
@@ -46,7 +47,7 @@ class RVGNode:
     clearance_m: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class RVGEdge:
     """An edge u-v along the GVD: ``path`` (N, 2) int full-map cells (rows, cols) from u's
     cell to v's cell; ``length_m`` along the path."""
@@ -57,7 +58,7 @@ class RVGEdge:
     length_m: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class ExploratoryPath:
     """Shortest path from the agent node to exploratory node ``target``, leaving the agent
     node through neighbor ``via``: ``nodes`` from agent node to target, ``path`` (N, 2) int
@@ -70,7 +71,7 @@ class ExploratoryPath:
     length_m: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class RVG:
     """Result of ``extract_rvg``.
 
@@ -122,12 +123,11 @@ def _empty(shape: tuple[int, int], crop: Crop, cell_m: float, factor: int, free:
                (crop.row0, crop.col0), shape, None, cell_m, factor)
 
 
-def _check_inputs(explored: np.ndarray, obstacle: np.ndarray, agent_rc) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+def _check_inputs(explored, obstacle, agent_rc) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     explored, obstacle = np.asarray(explored), np.asarray(obstacle)
     if explored.ndim != 2 or explored.shape != obstacle.shape:
-        raise ValueError(
-            f"extract_rvg: explored and obstacle must be 2D maps of one shape, got {explored.shape} and {obstacle.shape}"
-        )
+        raise ValueError("extract_rvg: explored and obstacle must be 2D maps of one shape, "
+                         f"got {explored.shape} and {obstacle.shape}")
     try:
         row, col = (int(v) for v in agent_rc)
     except (TypeError, ValueError):
@@ -186,7 +186,8 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
     if space.agent_rc is None:
         return _empty(shape, crop, config.cell_m, f, space.free)
     skeleton, graph = _reduced_graph(space.free, space.frontier, work)
-    full_agent = agent_rc if space.agent_rc == local_agent else tuple(int(v) for v in map_cell(space.agent_rc, f) + origin)
+    moved = space.agent_rc != local_agent
+    full_agent = tuple(int(v) for v in map_cell(space.agent_rc, f) + origin) if moved else agent_rc
     agent = agent_node(graph, space.agent_rc, space.free)
     neighbors = set(graph.neighbors(agent)) - {agent} if agent is not None else set()
     exploratory = exploratory_nodes(graph)

@@ -5,6 +5,9 @@ obstacle). Node attribute ``rc``: (row, col) cell. Edge attributes: ``path`` (N,
 cells from node ``src`` to the other end, both end cells included; ``src``; ``length``
 in cells (sum of the 1 / sqrt(2) steps). Built with skan, whose ``Skeleton`` traces the
 branches and collapses each cluster of touching junction pixels to a spanning tree.
+(benchmarks/rvg_bench.py compares it with skan's PathGraph without that tree, which
+leaves many tiny junction edges for the reductions and is slower overall, and with sknw,
+about 1 ms faster per extraction but not a dependency.)
 """
 
 from __future__ import annotations
@@ -43,12 +46,13 @@ def skeleton_graph(skeleton: np.ndarray) -> nx.MultiGraph:
     self-loop on one of its pixels. Node ids are skan pixel ids; ``graph.graph["next_id"]``
     is a free id for nodes added later."""
     graph = nx.MultiGraph()
-    if not skeleton.any():
-        graph.graph["next_id"] = 0
+    pixels = np.argwhere(skeleton)
+    graph.graph["next_id"] = len(pixels)
+    if len(pixels) <= 1:  # skan needs at least one pair of touching pixels
+        graph.add_nodes_from((i, {"rc": (int(r), int(c))}) for i, (r, c) in enumerate(pixels))
         return graph
     skel = Skeleton(skeleton, keep_images=False)
     coords = np.asarray(skel.coordinates, dtype=np.int64)
-    graph.graph["next_id"] = len(coords)
     for pid in np.flatnonzero(skel.degrees == 0):
         graph.add_node(int(pid), rc=(int(coords[pid, 0]), int(coords[pid, 1])))
     indptr, indices = skel.paths.indptr, skel.paths.indices

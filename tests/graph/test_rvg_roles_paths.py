@@ -83,7 +83,8 @@ def test_agent_node_is_the_nearest_node_it_sees():
 def test_exploratory_paths_through_each_neighbor():
     rvg = rvg_of(PLUS_OPEN, (30, 30))
     north, east = node_near(rvg, 10, 30), node_near(rvg, 30, 51)
-    assert sorted((p.target, p.via) for p in rvg.exploratory_paths) == sorted([(north.id, north.id), (east.id, east.id)])
+    expected = sorted([(north.id, north.id), (east.id, east.id)])
+    assert sorted((p.target, p.via) for p in rvg.exploratory_paths) == expected
     assert [p.target for p in rvg.paths_via(north.id)] == [north.id]
     assert rvg.paths_via(node_near(rvg, 30, 10).id) == ()
 

@@ -54,7 +54,8 @@ def test_agent_far_from_free_space_gives_an_empty_rvg(agent):
 
 
 def test_snap_radius_is_a_setting():
-    assert rvg_of(ROOM, (0, 0), RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_snap_m=1.0)).agent_rc == (5, 6)  # corner cell smoothed off
+    wide = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_snap_m=1.0)
+    assert rvg_of(ROOM, (0, 0), wide).agent_rc == (5, 6)  # the corner cell (5, 5) is smoothed off
 
 
 def test_agent_component_is_kept_and_specks_are_not_snapped_to():
@@ -97,6 +98,22 @@ def test_frontier_is_unexplored_space_bordering_free_space_only():
     space = free_space(explored, obstacle, (15, 30), CFG)
     assert space.frontier[10:20, 55].all()
     assert not space.frontier[:, :54].any()  # unexplored cells behind walls are not frontier
+
+
+def test_small_unexplored_pockets_are_not_frontier():
+    occ = ROOM.copy()
+    occ[0:3, 13:22] = OBSTACLE  # a cap over the north wall ...
+    occ[3:5, 15:20] = UNEXPLORED  # ... enclosing an unseen 0.1 m^2 pocket at the wall's foot
+    explored, obstacle = masks(occ)
+    assert not free_space(explored, obstacle, (20, 20), CFG).frontier.any()
+    keep_all = RVGConfig(cell_m=0.1, work_cell_m=0.1, min_unexplored_m2=0.0)
+    assert free_space(explored, obstacle, (20, 20), keep_all).frontier[4, 15:20].all()
+    # Unexplored space reaching the array's border goes on outside it: never a pocket,
+    # though here only 0.37 m^2 of it is inside.
+    occ[0:3, :] = OBSTACLE
+    occ[0:3, 13:22] = UNEXPLORED
+    explored, obstacle = masks(occ)
+    assert free_space(explored, obstacle, (20, 20), CFG).frontier[4, 15:20].all()
 
 
 def test_crop_is_the_explored_box_plus_margin():

@@ -1,0 +1,170 @@
+"""Backends that run houses' episodes and stream their results back: in this process, in
+worker processes, or as Ray actors.
+
+Each backend takes a picklable ``runner`` (:class:`voronav.eval.runner.EpisodeRunner`: it
+offers ``make_agent()`` and ``run_house(house, episodes, agent)``, which yields one result
+dict per episode) and a list of (house, episodes) chunks, and returns an iterator over the
+results in completion order. A worker builds one agent and, per chunk, one env, so a
+house's scene mesh and navigable grid are built once per worker. Closing the iterator (or
+an interrupt while waiting on it) stops the workers; results already yielded are kept.
+
+Ray is an optional dependency (``pip install 'voronav[ray]'``), imported only by
+:func:`run_ray`. The Ray workers must be able to import voronav (and any agent factory
+given as MODULE:ATTR): on a cluster, install the package on every node.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import queue
+import signal
+import traceback
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from voronav.errors import InputError
+
+Chunk = tuple[Any, Sequence[Any]]  # (House, episodes of that house)
+_POLL_S = 0.5  # how often the parent checks that its workers are alive while waiting
+
+
+class WorkerError(RuntimeError):
+    """Workers could not build the agent, or died before finishing their episodes."""
+
+
+def run_in_process(runner, chunks: Sequence[Chunk]) -> Iterator[dict]:
+    """Results of all chunks, run one after the other in this process with one agent."""
+    if not chunks:
+        return
+    agent = runner.make_agent()
+    for house, episodes in chunks:
+        yield from runner.run_house(house, episodes, agent)
+
+
+def _worker_main(runner, tasks, results) -> None:
+    """Worker process: build the agent, then run chunks from ``tasks`` until a None arrives,
+    putting ("result", record) per episode on ``results``; ("fatal", text) if the agent
+    cannot be built."""
+    # The parent handles Ctrl-C and stops the workers; they should not print tracebacks.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        agent = runner.make_agent()
+    except Exception:
+        results.put(("fatal", traceback.format_exc()))
+        return
+    parent = multiprocessing.parent_process()
+    while (task := tasks.get()) is not None:
+        house, episodes = task
+        for record in runner.run_house(house, episodes, agent):
+            if not parent.is_alive():  # the parent was killed: nobody will write the results
+                return
+            results.put(("result", record))
+
+
+def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method: str = "spawn") -> Iterator[dict]:
+    """Results of all chunks from ``workers`` processes (``start_method`` "spawn" or
+    "forkserver": no fork, so no native library state is copied into the workers).
+    Raises WorkerError when the agent cannot be built or the workers die with episodes left."""
+    if not chunks:
+        return
+    ctx = multiprocessing.get_context(start_method)
+    tasks, results = ctx.Queue(), ctx.Queue()
+    for chunk in chunks:
+        tasks.put(chunk)
+    n = min(workers, len(chunks))
+    for _ in range(n):
+        tasks.put(None)
+    procs = [ctx.Process(target=_worker_main, args=(runner, tasks, results), daemon=True) for _ in range(n)]
+    expected = sum(len(eps) for _, eps in chunks)
+    received = 0
+    try:
+        for p in procs:
+            p.start()
+        while received < expected:
+            try:
+                kind, payload = results.get(timeout=_POLL_S)
+            except queue.Empty:
+                if any(p.is_alive() for p in procs):
+                    continue
+                try:  # the last results may still be in the pipe after the workers exited
+                    kind, payload = results.get(timeout=_POLL_S)
+                except queue.Empty:
+                    codes = sorted({p.exitcode for p in procs})
+                    raise WorkerError(
+                        f"all {n} worker processes exited (exit codes {codes}) with {expected - received} of "
+                        f"{expected} episodes not finished; re-run the same command to resume"
+                    ) from None
+            if kind == "fatal":
+                raise WorkerError(f"a worker process could not build the agent:\n{payload}")
+            received += 1
+            yield payload
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            if p.pid is not None:
+                p.join()
+        tasks.close()
+        results.close()
+        tasks.cancel_join_thread()
+        results.cancel_join_thread()
+
+
+class _RayWorker:
+    """A Ray actor: one agent, then one house chunk per call."""
+
+    def __init__(self, runner):
+        self.runner = runner
+        self.agent = runner.make_agent()
+
+    def run(self, house, episodes) -> list[dict]:
+        return list(self.runner.run_house(house, episodes, self.agent))
+
+
+def run_ray(runner, chunks: Sequence[Chunk], address: str, workers: int | None = None) -> Iterator[dict]:
+    """Results of all chunks from Ray actors, one house chunk per task, each chunk's results
+    when it finishes. ``address``: "local" starts a Ray instance on this machine, anything
+    else is passed to ``ray.init(address=...)`` (e.g. "auto" or "ray://head:10001").
+    ``workers``: number of actors (default: one per CPU of the cluster)."""
+    try:
+        import ray
+    except ImportError:
+        raise InputError(
+            "--ray needs the optional dependency ray, which is not installed: pip install 'voronav[ray]'"
+        ) from None
+    if not chunks:
+        return
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address == "local":
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
+        else:
+            ray.init(address=address, log_to_driver=True)
+    n = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+    n = min(n, len(chunks))
+    actor_class = ray.remote(num_cpus=1)(_RayWorker)
+    actors = [actor_class.remote(runner) for _ in range(n)]
+    todo = list(chunks)
+    running = {}  # object ref -> actor
+    try:
+        for actor in actors:
+            if todo:
+                house, episodes = todo.pop(0)
+                running[actor.run.remote(house, episodes)] = actor
+        while running:
+            (ref,), _ = ray.wait(list(running), num_returns=1)
+            actor = running.pop(ref)
+            try:
+                records = ray.get(ref)
+            except (ray.exceptions.RayActorError, ray.exceptions.RayTaskError) as exc:
+                raise WorkerError(f"a Ray worker failed: {exc}") from None
+            if todo:
+                house, episodes = todo.pop(0)
+                running[actor.run.remote(house, episodes)] = actor
+            yield from records
+    finally:
+        for actor in actors:
+            ray.kill(actor)
+        if started_here:
+            ray.shutdown()

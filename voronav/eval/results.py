@@ -1,0 +1,205 @@
+"""RESULTS.jsonl: one JSON object per finished episode, appended as each finishes.
+
+Each line is written with one ``write`` call, then flushed and fsync'd, so a crash or a
+kill loses at most the episode being written. A last line cut off mid-write is detected
+when the file is read (ignored, with a :class:`TruncatedResultsWarning`) and cut off the
+file before new lines are appended. Any other unreadable line is an error naming the file
+and the line.
+
+An episode result is identified by :func:`result_key`: the run (hash of agent, settings and
+seed), the scene, the episode id and a digest of the episode itself (start, heading,
+category), so episode files sampled with different seeds, whose ids repeat, are not
+confused. When a key occurs more than once (an errored episode re-run), the last line wins.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
+
+from voronav.errors import InputError
+
+# The DESIGN.md section 3 contract, plus the keys the harness needs for resuming and the
+# failure taxonomy.
+CONTRACT_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "episode_id": str,
+    "scene_id": str,
+    "object_category": str,
+    "agent": str,
+    "success": int,
+    "spl": (int, float),
+    "sca": (int, float),
+    "sea": (int, float),
+    "dtg": (int, float, type(None)),  # None when the goal is unreachable from the end position
+    "steps": int,
+    "path_length": (int, float),
+    "geodesic_distance": (int, float),
+    "collisions": int,
+    "forward_steps": int,
+    "explored_area_m2": (int, float),
+    "failure": str,
+    "llm_calls": int,
+    "llm_tokens": int,
+    "wall_time_s": (int, float),
+}
+HARNESS_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "run": str,
+    "seed": int,
+    "episode_digest": str,
+    "error": str,
+}
+REQUIRED_FIELDS = {**CONTRACT_FIELDS, **HARNESS_FIELDS}
+FAILURE_CLASSES = ("", "detection", "planning", "exploration", "error")
+
+
+class ResultsFileError(InputError):
+    """A results file is unreadable or holds a line that is not an episode result."""
+
+
+class TruncatedResultsWarning(UserWarning):
+    """The last line of a results file was cut off mid-write and is ignored."""
+
+
+def result_key(record: dict) -> tuple[str, str, str, str]:
+    """(run, scene_id, episode_id, episode_digest): what makes two lines the same episode result."""
+    return record["run"], record["scene_id"], record["episode_id"], record["episode_digest"]
+
+
+def check_record(record: object, where: str) -> dict:
+    """``record`` if it is a dict with every required field of the right type, else
+    ResultsFileError naming ``where`` and the field."""
+    if not isinstance(record, dict):
+        raise ResultsFileError(f"{where}: expected a JSON object (one episode result), got {type(record).__name__}")
+    for name, kind in REQUIRED_FIELDS.items():
+        if name not in record:
+            raise ResultsFileError(f"{where}: missing field {name!r}; is this a voronav RESULTS.jsonl?")
+        value = record[name]
+        if isinstance(value, bool) or not isinstance(value, kind):
+            names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+            raise ResultsFileError(f"{where}: field {name!r} should be {names}, got {value!r}")
+    if record["failure"] not in FAILURE_CLASSES:
+        raise ResultsFileError(f"{where}: field 'failure' should be one of {list(FAILURE_CLASSES)}, got {record['failure']!r}")
+    if record["success"] not in (0, 1):
+        raise ResultsFileError(f"{where}: field 'success' should be 0 or 1, got {record['success']!r}")
+    return record
+
+
+def _parse_line(line: bytes, where: str) -> dict:
+    try:
+        value = json.loads(line)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ResultsFileError(f"{where}: not valid JSON ({exc})") from None
+    return check_record(value, where)
+
+
+def read_results(path: str | os.PathLike, *, missing_ok: bool = False) -> list[dict]:
+    """Every episode result in ``path``, in file order (blank lines skipped).
+
+    A cut-off last line (no final newline and not a complete result) is ignored with a
+    TruncatedResultsWarning; any other bad line raises ResultsFileError naming the file and
+    the line. ``missing_ok``: a missing file reads as empty."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        if missing_ok:
+            return []
+        raise ResultsFileError(f"{path}: no such results file") from None
+    except OSError as exc:
+        raise ResultsFileError(f"{path}: cannot read results file ({exc.strerror or exc})") from None
+    lines = data.split(b"\n")
+    tail = lines.pop()  # empty when the file ends with a newline
+    tail_no = len(lines) + 1
+    records = [_parse_line(line, f"{path}: line {n}") for n, line in enumerate(lines, start=1) if line.strip()]
+    if tail.strip():
+        try:
+            records.append(_parse_line(tail, f"{path}: line {tail_no}"))
+        except ResultsFileError:
+            warnings.warn(
+                f"{path}: line {tail_no} is cut off (interrupted write); ignoring it, its episode will be redone",
+                TruncatedResultsWarning,
+                stacklevel=2,
+            )
+    return records
+
+
+def latest_by_key(records: Iterable[dict]) -> list[dict]:
+    """One record per :func:`result_key`, the last one seen, in order of first appearance."""
+    out: dict[tuple, dict] = {}
+    for record in records:
+        out[result_key(record)] = record
+    return list(out.values())
+
+
+def _json_safe(value):
+    """``value`` with non-finite floats replaced by None (strict JSON has no inf or nan)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+class ResultsWriter:
+    """Appends episode results to a RESULTS.jsonl, one durable line each.
+
+    Opening it first repairs the file's end: a cut-off last line is removed (with a
+    TruncatedResultsWarning), a complete last line missing its newline gets one.
+    Use as a context manager.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "a+b")
+        self._repair_tail()
+
+    def _repair_tail(self) -> None:
+        f = self._file
+        size = f.seek(0, os.SEEK_END)
+        if size == 0:
+            return
+        f.seek(0)
+        data = f.read()
+        if data.endswith(b"\n"):
+            return
+        cut = data.rfind(b"\n") + 1
+        tail = data[cut:]
+        try:
+            _parse_line(tail, "")
+        except ResultsFileError:
+            warnings.warn(
+                f"{self.path}: the last line is cut off (interrupted write); removing it, its episode will be redone",
+                TruncatedResultsWarning,
+                stacklevel=3,
+            )
+            f.truncate(cut)
+        else:
+            f.write(b"\n")
+        self._sync()
+
+    def _sync(self) -> None:
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def write(self, record: dict) -> None:
+        """Append one result (checked against the required fields) and make it durable."""
+        record = check_record(_json_safe(record), f"result for episode {record.get('episode_id')!r}")
+        line = json.dumps(record, allow_nan=False) + "\n"
+        self._file.write(line.encode())
+        self._sync()
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> ResultsWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,168 @@
+"""Goal selectors: how each agent picks its next exploration subgoal (paper 4.1 baselines
+and 3.3). They share the navigation loop of :mod:`voronav.planning.navigator`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from voronav.geometry.pose import wrap_angle
+from voronav.graph.config import RVGConfig
+from voronav.graph.objects_along_path import objects_along_path
+from voronav.graph.rvg import RVG, extract_rvg
+from voronav.planning.decision import decide
+from voronav.planning.frontier import frontier_clusters, frontier_mask
+from voronav.planning.navigator import SelectionContext, Subgoal
+from voronav.planning.scoring import NeighborContext, PathObjectInfo, SemanticScorer
+
+
+@dataclass(frozen=True)
+class SelectorConfig:
+    """Goal-selection settings shared by the selectors (metres)."""
+
+    goal_radius_m: float = 0.3  # a point subgoal (node, random point) is a disk this big
+    frontier_min_cells: int = 4  # smaller frontier clusters are noise (L3MVN)
+    frontier_obstacle_margin_m: float = 0.1  # frontier cells this close to obstacles are dropped
+    min_goal_distance_m: float = 0.5  # goals nearer than this are already reached: skip them
+    random_radius_m: tuple[float, float] = (1.0, 6.0)  # random goals: unexplored cells this far away
+    random_tries: int = 50
+    object_radius_m: float = 1.0  # objects within this of an exploratory path are "along" it
+
+
+def _disk(shape: tuple[int, int], rc: tuple[int, int], radius_cells: float) -> np.ndarray:
+    """(H, W) bool disk of ``radius_cells`` around ``rc`` (clipped to the map)."""
+    r = int(math.ceil(radius_cells))
+    mask = np.zeros(shape, bool)
+    r0, r1 = max(rc[0] - r, 0), min(rc[0] + r + 1, shape[0])
+    c0, c1 = max(rc[1] - r, 0), min(rc[1] + r + 1, shape[1])
+    rows, cols = np.ogrid[r0:r1, c0:c1]
+    mask[r0:r1, c0:c1] = (rows - rc[0]) ** 2 + (cols - rc[1]) ** 2 <= radius_cells**2
+    return mask
+
+
+class RandomSelector:
+    """Random Exploration (paper 4.1): drive to a randomly sampled point of unexplored space."""
+
+    def __init__(self, config: SelectorConfig):
+        self.config = config
+
+    def choose(self, ctx: SelectionContext) -> Subgoal | None:
+        cell = ctx.map.grid.cell_m
+        lo, hi = (v / cell for v in self.config.random_radius_m)
+        explored = ctx.map.explored_mask()
+        shape = explored.shape
+        for _ in range(self.config.random_tries):
+            d = ctx.rng.uniform(lo, hi)
+            a = ctx.rng.uniform(-math.pi, math.pi)
+            rc = (int(round(ctx.agent_rc[0] + d * math.cos(a))), int(round(ctx.agent_rc[1] + d * math.sin(a))))
+            if 0 <= rc[0] < shape[0] and 0 <= rc[1] < shape[1] and not explored[rc] and not ctx.failed[rc]:
+                return Subgoal(_disk(shape, rc, self.config.goal_radius_m / cell), "random", info={"rc": rc})
+        return None
+
+
+class FrontierSelector:
+    """Frontier exploration (Yamauchi 1997): the nearest frontier cluster by path distance."""
+
+    def __init__(self, config: SelectorConfig):
+        self.config = config
+
+    def choose(self, ctx: SelectionContext) -> Subgoal | None:
+        cfg, m = self.config, ctx.map
+        cell = m.grid.cell_m
+        window = m.explored_bbox(margin_cells=2)
+        frontier = frontier_mask(m.explored_mask(window), m.obstacle_mask(window),
+                                 int(round(cfg.frontier_obstacle_margin_m / cell))) & ~ctx.failed[window]
+        clusters = frontier_clusters(frontier, cfg.frontier_min_cells)
+        if not clusters:
+            return None
+        dist = ctx.policy.distance_from(m.obstacle_mask(), m.visited_mask(), ctx.agent_rc)
+        r0, c0 = window[0].start, window[1].start
+        best, best_d = None, math.inf
+        for cluster in clusters:
+            d = float(dist[cluster.cells[:, 0] + r0, cluster.cells[:, 1] + c0].min())
+            if cfg.min_goal_distance_m <= d < best_d:
+                best, best_d = cluster, d
+        if best is None:
+            return None
+        mask = np.zeros(m.grid.shape, bool)
+        mask[best.cells[:, 0] + r0, best.cells[:, 1] + c0] = True
+        return Subgoal(mask, "frontier", info={"distance_m": best_d, "cells": len(best.cells)})
+
+
+class VoronoiSelector:
+    """VoroNav's global decision (paper 3.3): go to the neighbor node of the RVG with the
+    largest W = P + C + L, and look around on arrival. Without a scorer, L = 0 (the Voronoi
+    baseline). When the RVG offers no neighbor or no way into unexplored space, it falls back
+    to the nearest frontier, so exploration never stalls on a degenerate graph."""
+
+    def __init__(self, config: SelectorConfig, rvg_config: RVGConfig, scorer: SemanticScorer | None = None):
+        self.config = config
+        self.rvg_config = rvg_config
+        self.scorer = scorer
+        self.fallback = FrontierSelector(config)
+
+    def choose(self, ctx: SelectionContext) -> Subgoal | None:
+        m = ctx.map
+        rvg = extract_rvg(m.explored_mask(), m.obstacle_mask(), ctx.agent_rc, self.rvg_config)
+        neighbors = [n for n in rvg.neighbors if not ctx.failed[rvg.node(n).row, rvg.node(n).col]]
+        if rvg.empty or rvg.agent_node is None or not neighbors or not rvg.exploratory_paths:
+            return self._fallback(ctx, "no usable RVG neighbors" if rvg.exploratory_paths else "no exploratory path")
+        cell = m.grid.cell_m
+        agent = rvg.node(rvg.agent_node)
+        if math.hypot(agent.row - ctx.agent_rc[0], agent.col - ctx.agent_rc[1]) * cell > 2 * self.config.goal_radius_m \
+                and not ctx.failed[agent.row, agent.col]:
+            # Algorithm 1 line 14: first go to the nearest node and decide from there.
+            return Subgoal(_disk(m.grid.shape, (agent.row, agent.col), self.config.goal_radius_m / cell), "node",
+                           look_around_on_arrival=True, info={"node": agent.id, "reason": "agent node"})
+        visited = m.visited_mask()
+        alpha = np.array([bool(rvg.paths_via(n)) for n in neighbors])
+        beta = np.array([not visited[rvg.node(n).row, rvg.node(n).col] for n in neighbors])
+        cost = np.array([min((p.length_m for p in rvg.paths_via(n)), default=math.inf) for n in neighbors])
+        result = None
+        if self.scorer is not None:
+            result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors))
+            ctx.stats.llm_calls += result.llm_calls
+            ctx.stats.llm_tokens += result.llm_tokens
+        decision = decide(alpha, beta, None if result is None else result.scores, tie_break=cost)
+        chosen = rvg.node(neighbors[decision.choice])
+        ctx.stats.log.append({
+            "step_pose": [ctx.pose.x, ctx.pose.z], "agent_node": agent.id, "neighbors": neighbors,
+            "P": decision.exploration.tolist(), "C": decision.efficiency.tolist(), "L": decision.semantic.tolist(),
+            "chosen": chosen.id, **({"scorer": result.log} if result is not None and result.log else {}),
+        })
+        return Subgoal(_disk(m.grid.shape, (chosen.row, chosen.col), self.config.goal_radius_m / cell), "node",
+                       look_around_on_arrival=True, info={"node": chosen.id, "rvg": rvg})
+
+    def _fallback(self, ctx: SelectionContext, reason: str) -> Subgoal | None:
+        subgoal = self.fallback.choose(ctx)
+        if subgoal is not None:
+            subgoal.info["fallback"] = reason
+        return subgoal
+
+    def _contexts(self, ctx: SelectionContext, rvg: RVG, neighbors: list[int]) -> list[NeighborContext]:
+        """Per neighbor: objects along its exploratory paths and the look-around view facing it."""
+        m = ctx.map
+        window = m.explored_bbox(margin_cells=int(math.ceil(self.config.object_radius_m / m.grid.cell_m)))
+        r0, c0 = window[0].start, window[1].start
+        names = m.config.categories
+        maps = np.stack([m.category_mask(name, window) for name in names])
+        agent = rvg.node(rvg.agent_node)
+        out = []
+        for n in neighbors:
+            node = rvg.node(n)
+            paths = []
+            for p in rvg.paths_via(n):
+                objs = objects_along_path(p.path - (r0, c0), maps, names, radius_m=self.config.object_radius_m,
+                                          cell_m=m.grid.cell_m)
+                x, z = m.grid.to_world(np.array([o.row + r0 for o in objs]), np.array([o.col + c0 for o in objs]))
+                paths.append(tuple(PathObjectInfo(o.category, float(a), float(b), i)
+                                   for i, (o, a, b) in enumerate(zip(objs, x, z))))
+            # The ray agent node -> neighbor on the floor: yaw = atan2(dx, dz), cols are x, rows are z.
+            ray = math.atan2(node.col - agent.col, node.row - agent.row)
+            view = min(ctx.panorama, key=lambda v: abs(wrap_angle(v[0] - ray)), default=None)
+            x, z = m.grid.to_world(node.row, node.col)
+            out.append(NeighborContext(n, float(x), float(z), tuple(paths),
+                                       None if view is None else view[1], None if view is None else view[0]))
+        return out
