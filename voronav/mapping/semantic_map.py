@@ -97,6 +97,7 @@ class SemanticMap:
     explored : (M, M) bool, cells seen (points, carved free rays, the agent's footprint).
     category_counts : (K, M, M) uint16, labelled points per cell and category.
     visited : (M, M) bool, cells within ``agent_radius_m`` of the travelled trajectory.
+    trail : (M, M) bool, cells the agent's centre passed through (the trajectory line).
     trajectory : agent (x, z) in metres at each update, in order.
     touched : half-open (row0, row1, col0, col1) box of every cell written so far, or None.
     """
@@ -108,6 +109,7 @@ class SemanticMap:
     explored: np.ndarray
     category_counts: np.ndarray
     visited: np.ndarray
+    trail: np.ndarray
     trajectory: list[tuple[float, float]] = field(default_factory=list)
     touched: tuple[int, int, int, int] | None = None
     _views: dict[float, _ViewGeometry] = field(default_factory=dict, repr=False)
@@ -131,6 +133,7 @@ class SemanticMap:
             explored=np.zeros((m, m), bool),
             category_counts=np.zeros((len(config.categories), m, m), np.uint16),
             visited=np.zeros((m, m), bool),
+            trail=np.zeros((m, m), bool),
         )
 
     # ------------------------------------------------------------------ update
@@ -274,6 +277,7 @@ class SemanticMap:
         steps = int(math.ceil(math.hypot(x - x_prev, z - z_prev) / (0.5 * cell))) + 1
         t = np.linspace(0.0, 1.0, steps)
         row, col = self.grid.to_cell(x_prev + t * (x - x_prev), z_prev + t * (z - z_prev))
+        self._mark(self.trail, row, col)
         self._mark(self.visited, (row[:, None] + disk[None, :, 0]).ravel(), (col[:, None] + disk[None, :, 1]).ravel())
         row, col = self.grid.to_cell(x, z)
         self._mark(self.explored, row + disk[:, 0], col + disk[:, 1])
@@ -379,6 +383,10 @@ class SemanticMap:
     def visited_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the cells the agent's trajectory covered, or of ``window``."""
         return _read_only(self.visited[window or np.s_[:, :]])
+
+    def trail_mask(self, window: Window | None = None) -> np.ndarray:
+        """Read-only (M, M) bool view of the cells the agent's centre passed through, or of ``window``."""
+        return _read_only(self.trail[window or np.s_[:, :]])
 
     def category_index(self, name: str) -> int:
         """Channel index of a category name; KeyError lists the map's categories."""

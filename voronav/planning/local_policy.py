@@ -1,8 +1,10 @@
 """FMM local policy (paper section 3.4): the agent's map, pose and a goal -> one discrete action.
 
 Each :meth:`LocalPolicy.act` builds a traversible map on a crop, runs the Fast Marching
-Method (scikit-fmm) out from the goal, follows the FMM path ``step_cells`` cells from the
-agent and turns towards that waypoint or steps forward (the SemExp / L3MVN local planner).
+Method (scikit-fmm) out from the goal, takes as waypoint the lowest-field cell within
+``step_cells`` of the agent (that the agent reaches in a straight line, else the cell that
+far down the FMM path) and turns towards it or steps forward (the SemExp / L3MVN local
+planner). The paper (3.4) gives only "FMM shortest path, nearest path point as objective".
 
 Coordinates: map cells. The agent position is continuous ``(row, col)`` in cell units,
 cell ``(i, j)`` covering ``[i, i + 1) x [j, j + 1)``, i.e. ``row = (z - z0) / cell_m``,
@@ -33,8 +35,10 @@ keeps the cost proportional to the path, not to the explored area.
 Stuck handling: :meth:`LocalPolicy.observe_step` compares consecutive poses; a forward step
 that moved less than ``collision_move_m`` marks a patch just ahead of the agent's rim as
 obstacle (the geometry of ``SemanticMap.mark_collision``). ``max_collisions`` consecutive
-collisions, or less than ``progress_m`` net displacement over ``progress_steps`` calls, end
-the goal with status ``stuck``; ``oscillation_turns`` alternating left/right turns commit
+collisions, or ``progress_steps`` calls during which the agent stayed within ``progress_m``
+of its current position, end the goal with status ``stuck`` (the history spans goals, so a
+planner that changes the goal every step still learns it; it restarts after ``reached`` or
+``stuck``); ``oscillation_turns`` alternating left/right turns commit
 the policy to one turn direction until it steps forward.
 """
 
@@ -74,7 +78,7 @@ class LocalPolicyConfig:
 
     cell_m: float = 0.05  # map cell edge
     agent_radius_m: float = 0.18  # obstacles are dilated by this
-    step_cells: int = 5  # waypoint: first cell this far (straight line, cells) along the FMM path
+    step_cells: int = 5  # waypoint: lowest-field cell within this many cells of the agent (SemExp's step)
     goal_reached_m: float = 0.25  # default reach: goal reached when this close to a goal cell
     turn_deg: float = 30.0  # one TURN_LEFT / TURN_RIGHT; heading errors within half of it step forward
     keep_forward_deg: float = 30.0  # right after a forward step, errors up to this may keep going (see _steer)
@@ -83,23 +87,22 @@ class LocalPolicyConfig:
     collision_depth_m: float = 0.10  # depth of the patch marked ahead of the agent's rim on a collision
     collision_width_m: float = 0.36  # its width (the agent's)
     max_collisions: int = 4  # consecutive collisions before the goal is abandoned
-    progress_steps: int = 20  # calls over which the agent must move ...
-    progress_m: float = 0.25  # ... at least this far (net), else stuck
+    progress_steps: int = 20  # stuck when over this many calls the agent ...
+    progress_m: float = 0.3  # ... never got this far from where it is now
     oscillation_turns: int = 3  # this many alternating turns (L, R, L) count as oscillating
     proximity_cost: bool = True  # slow the FMM front near obstacles so paths keep clear of walls
     proximity_m: float = 0.30  # clearance beyond the agent radius where the speed is back to 1
     min_speed: float = 0.25  # speed at zero clearance (travel time x4)
-    crop_ratio: float = 1.5  # first ellipse: path length guess = ratio * distance ...
-    crop_extra_m: float = 0.5  # ... + this
+    crop_ratio: float = 1.5  # first ellipse for a goal: path length guess = ratio * straight-line distance
+    crop_extra_m: float = 0.5  # added to that guess (and to the last arrival time on later calls)
     margin_m: float = 1.0  # free margin around the bounding window (explored area, agent, goal)
 
     def __post_init__(self) -> None:
         positive = {
-            "cell_m": self.cell_m, "turn_deg": self.turn_deg, "collision_depth_m": self.collision_depth_m,
-            "forward_m": self.forward_m,
-            "collision_width_m": self.collision_width_m, "proximity_m": self.proximity_m,
-            "crop_extra_m": self.crop_extra_m, "step_cells": self.step_cells, "max_collisions": self.max_collisions,
-            "progress_steps": self.progress_steps, "oscillation_turns": self.oscillation_turns - 1,
+            "cell_m": self.cell_m, "turn_deg": self.turn_deg, "forward_m": self.forward_m,
+            "collision_depth_m": self.collision_depth_m, "collision_width_m": self.collision_width_m,
+            "proximity_m": self.proximity_m, "crop_extra_m": self.crop_extra_m, "step_cells": self.step_cells,
+            "max_collisions": self.max_collisions, "progress_steps": self.progress_steps,
         }
         for name, value in positive.items():
             if not value > 0:
@@ -112,6 +115,8 @@ class LocalPolicyConfig:
                 raise ValueError(f"LocalPolicyConfig.{name} must be >= 0, got {value!r}")
         if not 0 < self.min_speed <= 1:
             raise ValueError(f"LocalPolicyConfig.min_speed must be in (0, 1], got {self.min_speed!r}")
+        if not self.oscillation_turns >= 2:
+            raise ValueError(f"LocalPolicyConfig.oscillation_turns must be >= 2, got {self.oscillation_turns!r}")
         if not self.crop_ratio >= 1:
             raise ValueError(f"LocalPolicyConfig.crop_ratio must be >= 1, got {self.crop_ratio!r}")
 
@@ -136,7 +141,7 @@ class LocalPolicyState:
     collision: np.ndarray  # (H, W) bool, cells marked by collisions (obstacles, dilated like them)
     collision_box: Box | None = None  # bounding box of ``collision``; None while empty
     consecutive_collisions: int = 0
-    positions: list[tuple[float, float]] = field(default_factory=list)  # agent (row, col) at recent calls
+    positions: list[tuple[float, float]] = field(default_factory=list)  # agent (row, col) at the last calls
     actions: list[Action] = field(default_factory=list)  # recent actions returned by act
     turn_commit: Action | None = None  # turn direction forced after an oscillation
     goal_key: tuple | None = None  # identifies the current goal (goal box, cell count, reach)
@@ -267,6 +272,23 @@ class LocalPolicy:
 
     # ------------------------------------------------------------------ internals
 
+    def distance_from(self, obstacle: np.ndarray, visited: np.ndarray, agent_rc: tuple[float, float], *,
+                      window: tuple[slice, slice] | None = None) -> np.ndarray:
+        """(H, W) path distance in metres from the agent over the traversible map that :meth:`act`
+        plans on (obstacles dilated by the radius, collision marks, visited cells free), inf
+        where unreachable or outside the crop (the explored ``window`` plus margin)."""
+        cfg, shape = self.config, self.state.collision.shape
+        agent = (math.floor(agent_rc[0]), math.floor(agent_rc[1]))
+        out = np.full(shape, np.inf)
+        if not (0 <= agent[0] < shape[0] and 0 <= agent[1] < shape[1]):
+            return out
+        box = self._bounds(obstacle, window, agent, (agent[0], agent[0] + 1, agent[1], agent[1] + 1))
+        trav, _ = self._traversible(obstacle, visited, box, agent)
+        seeds = np.zeros_like(trav)
+        seeds[agent[0] - box[0], agent[1] - box[2]] = True
+        out[box[0]:box[1], box[2]:box[3]] = _fmm(seeds, trav | seeds, None, cfg.cell_m)
+        return out
+
     def _finish(self, status: PlanStatus, distance_m: float) -> PlanStep:
         """End the goal (reached or stuck): the next goal starts with a fresh history."""
         st = self.state
@@ -280,8 +302,9 @@ class LocalPolicy:
             return True
         if len(st.positions) <= cfg.progress_steps:
             return False
-        (r0, c0), (r1, c1) = st.positions[0], st.positions[-1]
-        return math.hypot(r1 - r0, c1 - c0) * cfg.cell_m < cfg.progress_m
+        # stayed near one spot: turning in place, bumping, or stepping back and forth
+        p = np.asarray(st.positions)
+        return float(np.hypot(*(p - p[-1]).T).max()) * cfg.cell_m < cfg.progress_m
 
     def _bounds(self, obstacle: np.ndarray, window: tuple[slice, slice] | None, agent: tuple[int, int],
                 goal_box: Box) -> Box:
@@ -370,7 +393,8 @@ class LocalPolicy:
         zone = np.zeros((r1 - r0, c1 - c0), bool)
         goal = zone.copy()
         # goal cells that can reach into the box, on their own little grid
-        g0, g1, h0, h1 = max(goal_box[0], r0 - n), min(goal_box[1], r1 + n), max(goal_box[2], c0 - n), min(goal_box[3], c1 + n)
+        g0, g1 = max(goal_box[0], r0 - n), min(goal_box[1], r1 + n)
+        h0, h1 = max(goal_box[2], c0 - n), min(goal_box[3], c1 + n)
         if g1 <= g0 or h1 <= h0:
             return zone, goal
         near = goal_rc[(goal_rc[:, 0] >= g0) & (goal_rc[:, 0] < g1) & (goal_rc[:, 1] >= h0) & (goal_rc[:, 1] < h1)]
@@ -406,7 +430,8 @@ class LocalPolicy:
         i, j = np.unravel_index(k, sub.shape)
         return int(i0 + i + r0), int(j0 + j + c0)
 
-    def _waypoint(self, dist: np.ndarray, box: Box, start: tuple[int, int], agent_rc: tuple[float, float]) -> tuple[int, int]:
+    def _waypoint(self, dist: np.ndarray, box: Box, start: tuple[int, int],
+                  agent_rc: tuple[float, float]) -> tuple[int, int]:
         """Lowest-field cell within ``step_cells`` of the agent, among the cells its pocket of the
         window connects to ``start`` (so never across a thin wall or collision mark), when the
         straight segment to it stays on reached cells (so corners are not cut); else the cell

@@ -123,9 +123,10 @@ class Navigator:
             m.failed = np.zeros(shape, bool)
             m.ignored_target = np.zeros(shape, bool)
             self.policy.reset(shape)
-        if m.last_pose is not None and m.last_action == Action.MOVE_FORWARD:
-            if self.policy.observe_forward(self._rc(m.last_pose), self._rc(pose), pose.yaw):
-                m.map.mark_collision(pose.x, pose.z, pose.yaw)
+        if m.last_pose is not None:
+            # The policy marks the patch ahead of a blocked forward step on its own collision map.
+            self.policy.observe_step((*self._rcf(m.last_pose), m.last_pose.yaw), (*self._rcf(pose), pose.yaw),
+                                     m.last_action)
         m.map.update(observation["depth"][..., 0], pose, self.detector.labels(observation))
         action = self._decide(observation, pose)
         m.last_pose, m.last_action = pose, action
@@ -134,8 +135,14 @@ class Navigator:
     # -- the loop ---------------------------------------------------------------------------
 
     def _rc(self, pose: Pose) -> tuple[int, int]:
-        row, col = self.memory.map.world_to_cell(pose.x, pose.z)
-        return int(row), int(col)
+        """The map cell (row, col) holding the agent."""
+        row, col = self._rcf(pose)
+        return math.floor(row), math.floor(col)
+
+    def _rcf(self, pose: Pose) -> tuple[float, float]:
+        """The agent's continuous map position (row, col) in cells."""
+        g = self.memory.map.grid
+        return (pose.z - g.z0) / g.cell_m, (pose.x - g.x0) / g.cell_m
 
     def _decide(self, observation: dict, pose: Pose) -> Action:
         m = self.memory
@@ -158,7 +165,8 @@ class Navigator:
                 m.subgoal = self._choose(pose)
                 if m.subgoal is None:
                     break
-            step = self.policy.plan(m.map.obstacle_mask(), m.map.visited_mask(), m.subgoal.mask, self._rc(pose), pose.yaw)
+            step = self.policy.act(m.map.obstacle_mask(), m.map.trail_mask(), m.subgoal.mask, self._rcf(pose), pose.yaw,
+                                   window=m.map.explored_bbox())
             if step.status == "moving":
                 return step.action
             finished, m.subgoal = m.subgoal, None

@@ -77,7 +77,7 @@ class FrontierSelector:
         clusters = frontier_clusters(frontier, cfg.frontier_min_cells)
         if not clusters:
             return None
-        dist = ctx.policy.distance_from(m.obstacle_mask(), m.visited_mask(), ctx.agent_rc)
+        dist = ctx.policy.distance_from(m.obstacle_mask(), m.trail_mask(), ctx.agent_rc, window=window)
         r0, c0 = window[0].start, window[1].start
         best, best_d = None, math.inf
         for cluster in clusters:
