@@ -1,0 +1,144 @@
+"""``voronav bench``: median milliseconds per pipeline stage on one core, measured on a real
+episode of the built-in simulator (DESIGN.md section 3).
+
+The Voronoi agent runs one episode in a house (a generated one by default). Along the way
+every render and every agent step is timed; afterwards, on the map it built, one map update
+(the recorded frames replayed), one RVG extraction and one local-policy step are timed
+again in isolation. Stage keys:
+
+``render_ms`` one 640x480 frame (RGB + depth + labels), ``render_small_ms`` one 160x120
+frame, ``map_ms`` one map update from the configured frame (downscaled for mapping as
+configured), ``map_full_ms`` the same at full resolution, ``rvg_ms`` one RVG extraction on
+the mapped house, ``fmm_ms`` one local-policy step, ``step_ms`` one full agent step (map
+update, RVG when a decision is due, decision, FMM; no rendering, no LLM).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+
+def _median_ms(fn, repeats: int) -> float:
+    fn()  # warm-up: caches, numba, page faults
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(1000.0 * (time.perf_counter() - t0))
+    return statistics.median(times)
+
+
+def _pin_one_core() -> int | None:
+    """Pin this process to its first allowed CPU so numbers mean "one core"; None where unsupported."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    cpu = min(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {cpu})
+    return cpu
+
+
+def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps: int = 150) -> dict:
+    """Run the benchmark; returns the JSON-able result (stage medians plus machine and settings)."""
+    from voronav.geometry.pose import Pose
+    from voronav.graph.rvg import extract_rvg
+    from voronav.planning.agents import make_agent
+    from voronav.sim.env import ObjectNavEnv
+    from voronav.sim.episodes import GoalDistanceCache, sample_house_episodes
+    from voronav.sim.renderer import Renderer
+    from voronav.sim.sources import load_houses
+
+    cpu = _pin_one_core()
+    spec = houses or "generated:1:0"
+    house = load_houses(spec)[0]
+    env_cfg = dataclasses.replace(settings.env, max_steps=max_steps)
+    cache = GoalDistanceCache(settings.episodes)
+    episodes, _ = sample_house_episodes(house, 1, 0, cache)
+    if not episodes:
+        raise ValueError(f"bench: house {house.id!r} of {spec!r} has no reachable goal category; pick another house")
+    episode = episodes[0]
+    env = ObjectNavEnv(house, env_cfg, goal_cache=cache)
+    agent = make_agent("voronoi", settings)
+
+    # One episode: time every agent step; keep the observations to replay the mapping.
+    obs, _ = env.reset(options={"episode": episode})
+    agent.reset(episode.object_category, 0)
+    step_times, observations, done = [], [], False
+    while not done:
+        t0 = time.perf_counter()
+        action = agent.act(obs)
+        step_times.append(1000.0 * (time.perf_counter() - t0))
+        observations.append(obs)
+        obs, _, terminated, truncated, _ = env.step(action)
+        done = terminated or truncated
+
+    poses = [Pose(*(float(v) for v in o["pose"])) for o in observations]
+    small = dataclasses.replace(env_cfg.camera, width=env_cfg.camera.width // 4, height=env_cfg.camera.height // 4)
+    small_renderer = Renderer(env.mesh, small)
+    frames = iter(range(10**9))
+
+    def render_full():
+        env.renderer.render(poses[next(frames) % len(poses)])
+
+    def render_small():
+        small_renderer.render(poses[next(frames) % len(poses)])
+
+    nav = agent.memory
+    semantic_map = nav.map
+
+    def map_update(sem_map):
+        def run():
+            o = observations[next(frames) % len(observations)]
+            sem_map.update(o["depth"][..., 0], Pose(*(float(v) for v in o["pose"])), agent.detector.labels(o))
+        return run
+
+    from voronav.mapping.semantic_map import SemanticMap
+
+    start = poses[0]
+    full_cfg = dataclasses.replace(settings.agent.map, downscale=1)
+    full_map = SemanticMap.create(full_cfg, env_cfg.camera, start.x, start.z)
+
+    explored, obstacle = semantic_map.explored_mask(), semantic_map.obstacle_mask()
+    agent_rc = agent._rc(poses[-1])
+    rvg_cfg = settings.agent.rvg
+
+    # A far goal for the local policy: the explored cell farthest from the agent.
+    rows, cols = np.nonzero(semantic_map.free_space())
+    far = int(np.argmax((rows - agent_rc[0]) ** 2 + (cols - agent_rc[1]) ** 2)) if rows.size else None
+    goal = np.zeros(explored.shape, bool)
+    if far is not None:
+        goal[rows[far], cols[far]] = True
+
+    def fmm_step():
+        agent.policy.act(obstacle, semantic_map.trail_mask(), goal, agent._rcf(poses[-1]), poses[-1].yaw,
+                         window=semantic_map.explored_bbox())
+
+    result = {
+        "render_ms": round(_median_ms(render_full, repeats), 3),
+        "render_small_ms": round(_median_ms(render_small, repeats), 3),
+        "map_ms": round(_median_ms(map_update(semantic_map), repeats), 3),
+        "map_full_ms": round(_median_ms(map_update(full_map), repeats), 3),
+        "rvg_ms": round(_median_ms(lambda: extract_rvg(explored, obstacle, agent_rc, rvg_cfg), repeats), 3),
+        "fmm_ms": round(_median_ms(fmm_step, repeats), 3),
+        "step_ms": round(statistics.median(step_times), 3),
+        "step_p90_ms": round(float(np.percentile(step_times, 90)), 3),
+        "episode_steps": len(step_times),
+        "house": house.id,
+        "house_triangles": env.mesh.num_triangles,
+        "explored_m2": round(semantic_map.explored_area_m2(), 1),
+        "frame": f"{env_cfg.camera.width}x{env_cfg.camera.height}",
+        "map_downscale": settings.agent.map.downscale,
+        "cell_m": settings.agent.map.cell_m,
+        "repeats": repeats,
+        "cpu_pinned": cpu,
+        "machine": platform.machine(),
+        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "cores_available": os.cpu_count(),
+    }
+    return result

@@ -1,0 +1,78 @@
+"""Per-episode pictures: what the agent built (its map, categories, RVG, trajectory) beside
+the truth (the house plan, the goal view points and the same trajectory), and an optional
+MP4 of the egocentric frames."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from voronav.graph.config import RVGConfig
+from voronav.graph.rvg import extract_rvg
+from voronav.mapping.config import SCENE_CATEGORIES
+from voronav.sim.scene import category_colour
+from voronav.viz.house_plot import draw_house
+from voronav.viz.rvg_plot import plot_rvg
+
+
+def save_episode_picture(path: str | Path, env, agent, result: dict, rvg_config: RVGConfig) -> Path:
+    """Write a PNG for a finished episode.
+
+    ``env``: the ObjectNavEnv it ran in; ``agent``: a Navigator (its map and trajectory);
+    ``result``: the episode's results row (success, spl, ... shown in the title);
+    ``rvg_config``: settings of the RVG drawn over the agent's final map.
+    """
+    memory = agent.memory
+    sem = memory.map
+    fig = Figure(figsize=(14, 6.5))
+    ax_map, ax_house = fig.subplots(1, 2)
+
+    explored, obstacle = sem.explored_mask(), sem.obstacle_mask()
+    traj = np.array(sem.trajectory)
+    last = traj[-1]
+    agent_rc = tuple(int(v) for v in sem.world_to_cell(last[0], last[1]))
+    rvg = extract_rvg(explored, obstacle, agent_rc, rvg_config)
+    plot_rvg(ax_map, rvg, explored, obstacle, origin="lower", zoom=False, legend=True)
+    for k, name in enumerate(sem.config.categories):
+        mask = sem.category_mask(name)
+        if mask.any():
+            rows, cols = np.nonzero(mask)
+            is_target = name == memory.target
+            ax_map.scatter(cols, rows, s=4 if is_target else 1, marker="s", color=category_colour(
+                next(iter(SCENE_CATEGORIES[name]))), label=f"{name} (target)" if is_target else None, zorder=3)
+    rows, cols = sem.world_to_cell(traj[:, 0], traj[:, 1])
+    ax_map.plot(cols, rows, color="tab:purple", lw=1.2, zorder=4)
+    window = sem.explored_bbox(margin_cells=20)
+    ax_map.set_xlim(window[1].start, window[1].stop)
+    ax_map.set_ylim(window[0].start, window[0].stop)
+    ax_map.set_title(f"agent map: {agent.name}, target {memory.target}", fontsize=9)
+    ax_map.legend(loc="upper right", fontsize=6)
+
+    goals = env.goal_cache.goals(env.house, memory.target)
+    draw_house(ax_house, env.house, env.navgrid, goals, env.state.episode, label_objects=True)
+    ax_house.plot(traj[:, 0], traj[:, 1], color="tab:purple", lw=1.5, zorder=10, label="trajectory")
+    ax_house.scatter(traj[-1:, 0], traj[-1:, 1], marker="X", s=60, color="tab:purple", zorder=11, label="end")
+    ax_house.legend(loc="upper right", fontsize=6)
+    fig.suptitle(
+        f"{result['episode_id']}: success {result['success']}  SPL {result['spl']:.2f}  DTG {result['dtg']:.2f} m  "
+        f"steps {result['steps']}  collisions {result['collisions']}  failure '{result['failure']}'", fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    return path
+
+
+def save_episode_video(path: str | Path, frames: list[np.ndarray], fps: int = 8) -> Path:
+    """Write the RGB frames of an episode as an MP4 (needs the ``video`` extra: imageio-ffmpeg)."""
+    import imageio.v2 as imageio
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
+    except (ImportError, ValueError, RuntimeError) as exc:
+        raise RuntimeError(f"cannot write {path}: MP4 needs imageio-ffmpeg (pip install 'voronav[video]'): {exc}") from None
+    return path
