@@ -4,8 +4,10 @@ function of the package that does the work; nothing below reads a global namespa
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+import warnings
 from pathlib import Path
 
 
@@ -70,6 +72,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _brief_warnings(command: str):
+    """Within it, warnings print as one line each ("voronav eval: warning: ..."), without the source line."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"voronav {command}: warning: {message}", file=file or sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from voronav.eval.parallel import WorkerError
     from voronav.eval.runner import EpisodeRunner, default_agent, evaluate, load_benchmark
@@ -82,8 +96,9 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     out = args.out or f"results/{agent.replace(':', '.')}.jsonl"
     runner = EpisodeRunner(agent, settings, args.seed)
     try:
-        summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
-                           retry_errors=args.retry_errors, progress=not args.quiet)
+        with _brief_warnings("eval"):
+            summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
+                               retry_errors=args.retry_errors, progress=not args.quiet)
     except KeyboardInterrupt:
         print(f"voronav eval: interrupted; the finished episodes are in {out}, run the same command to resume",
               file=sys.stderr)
@@ -99,7 +114,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from voronav.eval.report import load_results, markdown_report, summarize, write_csv
 
-    summaries = summarize(load_results(args.results))
+    with _brief_warnings("report"):
+        summaries = summarize(load_results(args.results))
     print(markdown_report(summaries), end="")
     if args.csv:
         write_csv(summaries, args.csv)
@@ -156,7 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agent", default=None,
                    help="agent name (default voronav), or MODULE:ATTR of a factory settings -> Agent")
     p.add_argument("--limit", type=int, default=None, help="run only the first N episodes")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors with --ray)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default 1), or Ray actors with --ray (default: one per cluster CPU)")
     p.add_argument("--seed", type=int, default=0, help="run seed; each episode's agent seed derives from it")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="run on Ray: 'local' or a cluster address")
     p.add_argument("--retry-errors", action="store_true", help="run again episodes whose result is an error")

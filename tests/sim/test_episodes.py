@@ -28,10 +28,11 @@ from voronav.sim.episodes import (
     quaternion_to_yaw,
     sample_episodes,
     save_episodes,
+    view_point_mask,
     yaw_to_quaternion,
 )
 from voronav.sim.house import House
-from voronav.sim.navgrid import field_value, geodesic_distance_field
+from voronav.sim.navgrid import build_navgrid, field_value, geodesic_distance_field
 
 CFG = EpisodeConfig()
 CELL = CFG.navgrid.cell_m
@@ -161,7 +162,7 @@ def test_sampled_episodes_obey_the_rules(house, dataset):
         closest = next(o for o in goals.objects if o.id == e.closest_goal_object_id)
         assert e.euclidean_distance == pytest.approx(math.hypot(closest.center[0] - x, closest.center[2] - z), abs=1e-3)
         vx, vz = nav.frame.to_world(*np.nonzero(goals.view_points))
-        assert e.geodesic_distance >= np.hypot(vx - x, vz - z).min() - 1e-3  # no shorter than a straight line
+        assert e.geodesic_distance >= np.hypot(vx - x, vz - z).min() - 0.1 * CELL  # no shorter than a straight line (FMM: within 0.1 cell)
 
 
 def test_goals_by_category_follow_habitat_layout(house, dataset):
@@ -302,3 +303,15 @@ def test_every_dev_house_yields_an_episode(dev_houses_path):
     goal_types = {t for types in GOAL_CATEGORIES.values() for t in types}
     with_goals = {h.id for h in houses if any(o.object_type in goal_types for o in h.objects)}
     assert with_goals == {e.scene_id for e in ds.episodes}
+
+
+def test_view_points_do_not_reach_through_walls():
+    # A bed against the shared wall x = 4 in room b; the door is far away at z in [2.4, 3.0].
+    bed = box("bed", "Bed", 4.6, 0.8, 1.0, 1.4)
+    house = two_room_house(door(2.4, 3.0), objects=[bed])
+    nav = build_navgrid(house, EpisodeConfig().navgrid)
+    mask = view_point_mask(nav, house.objects[0], 1.0)
+    x, z = nav.frame.to_world(*np.nonzero(mask))
+    assert mask.any() and (x > 4.0).all()  # all on the bed's side of the wall
+    # Without the wall the cells at x in [3.5, 4) would be within 1 m of the footprint.
+    assert nav.navigable[nav.frame.to_cell(3.7, 0.8)]

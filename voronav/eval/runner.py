@@ -379,7 +379,7 @@ def evaluate(
     episodes: Sequence[Episode],
     out: str | os.PathLike,
     *,
-    workers: int = 1,
+    workers: int | None = None,
     ray_address: str | None = None,
     retry_errors: bool = False,
     progress: bool = True,
@@ -387,11 +387,12 @@ def evaluate(
     """Run every episode of ``episodes`` not yet in ``out`` for this run and append its result
     to ``out`` as it finishes.
 
-    ``workers``: processes (1 runs in this process); ``ray_address``: run on Ray instead
-    (``"local"`` starts a local Ray; ``workers`` actors, default one per cluster CPU).
+    ``workers``: processes (default 1, which runs in this process); ``ray_address``: run on
+    Ray instead (``"local"`` starts a local Ray) with ``workers`` actors (default one per
+    cluster CPU).
     ``retry_errors``: run again episodes whose earlier result is an error. On an interrupt
     (Ctrl-C) the results so far stay in the file and the same call resumes."""
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
     if runner.factory is None:
         load_agent_factory(runner.agent)  # a bad agent name fails here, before any worker starts
@@ -406,8 +407,8 @@ def evaluate(
         finished = [done[key] for key in wanted if key in done]
         chunks = _house_chunks(houses, todo)
         if ray_address is not None:
-            stream = parallel.run_ray(runner, chunks, ray_address, workers if workers > 1 else None)
-        elif workers > 1 and len(chunks) > 1:
+            stream = parallel.run_ray(runner, chunks, ray_address, workers)
+        elif (workers or 1) > 1 and len(chunks) > 1:
             stream = parallel.run_processes(runner, chunks, workers)
         else:
             stream = parallel.run_in_process(runner, chunks)

@@ -96,6 +96,10 @@ class LocalPolicyConfig:
     crop_ratio: float = 1.5  # first ellipse for a goal: path length guess = ratio * straight-line distance
     crop_extra_m: float = 0.5  # added to that guess (and to the last arrival time on later calls)
     margin_m: float = 1.0  # free margin around the bounding window (explored area, agent, goal)
+    # Escape (see LocalPolicy.escape): plan with the radius scaled by this for some steps, when
+    # the mapped obstacles, slightly off the true ones, seem to box in an agent that got here.
+    escape_radius_scale: float = 0.5
+    escape_steps: int = 8
 
     def __post_init__(self) -> None:
         positive = {
@@ -146,6 +150,7 @@ class LocalPolicyState:
     turn_commit: Action | None = None  # turn direction forced after an oscillation
     goal_key: tuple | None = None  # identifies the current goal (goal box, cell count, reach)
     last_distance_m: float | None = None  # distance planned at the previous call for this goal
+    escape_left: int = 0  # calls left with the reduced escape radius
 
 
 class LocalPolicy:
@@ -206,6 +211,25 @@ class LocalPolicy:
     # ------------------------------------------------------------------ acting
 
     def act(
+        self,
+        obstacle: np.ndarray,
+        visited: np.ndarray,
+        goal: np.ndarray,
+        agent_rc: tuple[float, float],
+        yaw: float,
+        *,
+        window: tuple[slice, slice] | None = None,
+        reach_m: float | None = None,
+    ) -> PlanStep:
+        """Next action towards ``goal``; see :meth:`_act` for the arguments. Counts down an
+        escape (see :meth:`escape`) by one call."""
+        try:
+            return self._act(obstacle, visited, goal, agent_rc, yaw, window=window, reach_m=reach_m)
+        finally:
+            if self.state.escape_left > 0:
+                self.state.escape_left -= 1
+
+    def _act(
         self,
         obstacle: np.ndarray,
         visited: np.ndarray,
@@ -351,6 +375,19 @@ class LocalPolicy:
             length_m = min(2.0 * length_m, d_start + cfg.crop_extra_m)
         return None if start is None else (dist, box, start)
 
+    def escape(self) -> None:
+        """Plan with ``escape_radius_scale`` times the radius for the next ``escape_steps`` calls
+        to :meth:`act` and forget the collision marks: for an agent the map seems to box in."""
+        self.state.escape_left = self.config.escape_steps
+        self.state.collision[:] = False
+        self.state.collision_box = None
+
+    @property
+    def _radius_m(self) -> float:
+        """The clearance the planner demands now (metres)."""
+        cfg = self.config
+        return cfg.agent_radius_m * (cfg.escape_radius_scale if self.state.escape_left > 0 else 1.0)
+
     def _traversible(self, obstacle, visited, box: Box, agent: tuple[int, int]):
         """(trav, speed) on ``box``: bool traversible cells and the FMM speed (None without the
         proximity cost), from the clearance of every cell to the obstacles and collision marks."""
@@ -358,11 +395,11 @@ class LocalPolicy:
         h, w = st.collision.shape
         r0, r1, c0, c1 = box
         # clearance needs obstacles up to radius + proximity beyond the box
-        e = math.ceil((cfg.agent_radius_m + cfg.proximity_m) / cfg.cell_m) + 1
+        e = math.ceil((self._radius_m + cfg.proximity_m) / cfg.cell_m) + 1
         g0, g1, h0, h1 = max(r0 - e, 0), min(r1 + e, h), max(c0 - e, 0), min(c1 + e, w)
         occupied = np.array(obstacle[g0:g1, h0:h1], bool)
         # the agent's body fills its footprint, so obstacles mapped there are noise
-        rows, cols = _footprint(agent, cfg.agent_radius_m / cfg.cell_m, (g0, g1, h0, h1))
+        rows, cols = _footprint(agent, self._radius_m / cfg.cell_m, (g0, g1, h0, h1))
         occupied[rows - g0, cols - h0] = False
         occupied |= st.collision[g0:g1, h0:h1]
         inner = np.s_[r0 - g0:r1 - g0, c0 - h0:c1 - h0]
@@ -371,17 +408,17 @@ class LocalPolicy:
         else:  # the transform of an array without zeros is meaningless
             clearance = np.full((r1 - r0, c1 - c0), np.inf)
         collision = st.collision[r0:r1, c0:c1]
-        trav = ((clearance >= cfg.agent_radius_m) | np.asarray(visited[r0:r1, c0:c1], bool)) & ~collision
+        trav = ((clearance >= self._radius_m) | np.asarray(visited[r0:r1, c0:c1], bool)) & ~collision
         ai, aj = agent[0] - r0, agent[1] - c0
         if 0 <= ai < r1 - r0 and 0 <= aj < c1 - c0 and not trav[ai, aj]:
             # the agent stands here (next to an obstacle or a collision mark): free its footprint
-            rows, cols = _footprint(agent, cfg.agent_radius_m / cfg.cell_m, box)
+            rows, cols = _footprint(agent, self._radius_m / cfg.cell_m, box)
             rows, cols = rows - r0, cols - c0
             trav[rows, cols] |= ~collision[rows, cols]
             trav[ai, aj] = True
         speed = None
         if cfg.proximity_cost:
-            speed = np.clip((clearance - cfg.agent_radius_m) / cfg.proximity_m, cfg.min_speed, 1.0)
+            speed = np.clip((clearance - self._radius_m) / cfg.proximity_m, cfg.min_speed, 1.0)
         return trav, speed
 
     def _zone(self, goal_rc: np.ndarray, goal_box: Box, box: Box, reach: float) -> tuple[np.ndarray, np.ndarray]:

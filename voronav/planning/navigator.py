@@ -39,6 +39,7 @@ class NavigatorConfig:
     stop_distance_m: float = 0.75
     max_goal_attempts: int = 4  # subgoals tried in one step before turning in place
     max_target_attempts: int = 3  # failed approaches to a target region before it is ignored
+    revisit_radius_m: float = 0.5  # arriving this close to an earlier look-around skips a new one
 
 
 @dataclass
@@ -64,6 +65,7 @@ class SelectionContext:
     rng: np.random.Generator
     failed: np.ndarray  # (H, W) bool: cells of subgoals that proved unreachable
     panorama: list[tuple[float, dict]]  # (yaw, observation) of the last look-around
+    lookarounds: list[tuple[int, int]]  # map cells where the agent has looked around
     stats: AgentStats
 
 
@@ -80,9 +82,11 @@ class _EpisodeMemory:
     subgoal: Subgoal | None = None
     look_around_left: int = 0
     panorama: list = field(default_factory=list)
+    lookarounds: list = field(default_factory=list)
     failed: np.ndarray | None = None
     ignored_target: np.ndarray | None = None
     target_failures: int = 0
+    idle_turns: int = 0  # consecutive turns taken because no subgoal was left
     last_pose: Pose | None = None
     last_action: int | None = None
     stats: AgentStats = field(default_factory=AgentStats)
@@ -157,9 +161,29 @@ class Navigator:
             else:
                 m.subgoal.mask = target.mask  # the target region grows as more of it is seen
         if m.look_around_left > 0:
+            if m.look_around_left == self.config.look_around_turns:
+                m.lookarounds.append(self._rc(pose))
             m.look_around_left -= 1
             m.panorama.append((pose.yaw, observation))
             return Action.TURN_RIGHT
+        action = self._pursue_subgoal(observation, pose)
+        if action is None and self.policy.state.escape_left == 0:
+            # Every subgoal failed: the mapped obstacles (and collision marks) seem to box the
+            # agent in, though it got here. Plan with a smaller clearance for a few steps.
+            self.policy.escape()
+            action = self._pursue_subgoal(observation, pose)
+        if action is not None:
+            m.idle_turns = 0
+            return action
+        # Nothing to go to: turn in place so new views may open the map up; after a full turn
+        # that opened nothing, the reachable space is exhausted and the agent gives up.
+        m.idle_turns += 1
+        return Action.STOP if m.idle_turns > self.config.look_around_turns else Action.TURN_RIGHT
+
+    def _pursue_subgoal(self, observation: dict, pose: Pose) -> Action | None:
+        """The action towards the current subgoal, choosing new ones (up to ``max_goal_attempts``)
+        as subgoals are reached or fail; None when no subgoal works."""
+        m = self.memory
         for _ in range(self.config.max_goal_attempts):
             if m.subgoal is None:
                 m.subgoal = self._choose(pose)
@@ -174,9 +198,10 @@ class Navigator:
                 if finished.kind == "target":
                     self._record_target_location()
                     return Action.STOP
-                if finished.look_around_on_arrival:
+                if finished.look_around_on_arrival and not self._looked_around_near(pose):
                     m.look_around_left = self.config.look_around_turns - 1
                     m.panorama = [(pose.yaw, observation)]
+                    m.lookarounds.append(self._rc(pose))
                     return Action.TURN_RIGHT
             elif finished.kind == "target":
                 m.target_failures += 1
@@ -184,12 +209,19 @@ class Navigator:
                     m.ignored_target |= m.map.category_mask(m.target)
             else:
                 m.failed |= finished.mask
-        # Nothing to go to: turn in place so new views may open the map up.
-        return Action.TURN_RIGHT
+        return None
+
+    def _looked_around_near(self, pose: Pose) -> bool:
+        """Whether the agent already turned a full circle within ``revisit_radius_m`` of here
+        (another turn there would see nothing new, so Algorithm 1's LookAround is skipped)."""
+        m, (row, col) = self.memory, self._rc(pose)
+        radius = self.config.revisit_radius_m / m.map.grid.cell_m
+        return any(math.hypot(r - row, c - col) <= radius for r, c in m.lookarounds)
 
     def _choose(self, pose: Pose) -> Subgoal | None:
         m = self.memory
-        ctx = SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, m.panorama, m.stats)
+        ctx = SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, m.panorama,
+                               m.lookarounds, m.stats)
         subgoal = self.selector.choose(ctx)
         if subgoal is not None:
             m.stats.decisions += 1

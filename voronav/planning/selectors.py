@@ -116,10 +116,18 @@ class VoronoiSelector:
             # Algorithm 1 line 14: first go to the nearest node and decide from there.
             return Subgoal(_disk(m.grid.shape, (agent.row, agent.col), self.config.goal_radius_m / cell), "node",
                            look_around_on_arrival=True, info={"node": agent.id, "reason": "agent node"})
+        # A node counts as covered by the trajectory when the trail passed within the goal
+        # radius (arrival is judged with that radius, so the node cell itself may stay unpainted).
+        radius = self.config.goal_radius_m / cell
         visited = m.visited_mask()
-        alpha = np.array([bool(rvg.paths_via(n)) for n in neighbors])
-        beta = np.array([not visited[rvg.node(n).row, rvg.node(n).col] for n in neighbors])
-        cost = np.array([min((p.length_m for p in rvg.paths_via(n)), default=math.inf) for n in neighbors])
+        exhausted = self._exhausted(rvg, ctx.lookarounds, 2 * radius)
+        open_paths = {n: [p for p in rvg.paths_via(n) if p.target not in exhausted] for n in neighbors}
+        if not any(open_paths.values()):
+            return self._fallback(ctx, "every exploratory node already looked around from")
+        alpha = np.array([bool(open_paths[n]) for n in neighbors])
+        beta = np.array([not (visited & _disk(visited.shape, (rvg.node(n).row, rvg.node(n).col), radius)).any()
+                         for n in neighbors])
+        cost = np.array([min((p.length_m for p in open_paths[n]), default=math.inf) for n in neighbors])
         result = None
         if self.scorer is not None:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors))
@@ -134,6 +142,16 @@ class VoronoiSelector:
         })
         return Subgoal(_disk(m.grid.shape, (chosen.row, chosen.col), self.config.goal_radius_m / cell), "node",
                        look_around_on_arrival=True, info={"node": chosen.id, "rvg": rvg})
+
+    @staticmethod
+    def _exhausted(rvg: RVG, lookarounds: list[tuple[int, int]], radius_cells: float) -> set[int]:
+        """Exploratory nodes the agent has already looked around from: still next to unexplored
+        space, but that space cannot be seen from there, so they no longer lead anywhere new."""
+        if not lookarounds:
+            return set()
+        spots = np.array(lookarounds)
+        return {n.id for n in rvg.nodes if n.exploratory
+                and (np.hypot(spots[:, 0] - n.row, spots[:, 1] - n.col) <= radius_cells).any()}
 
     def _fallback(self, ctx: SelectionContext, reason: str) -> Subgoal | None:
         subgoal = self.fallback.choose(ctx)

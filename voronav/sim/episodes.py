@@ -52,7 +52,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
+import skfmm
 from scipy.spatial.transform import Rotation
 
 from voronav.config import to_dict
@@ -400,9 +400,11 @@ class GoalSet:
 
 
 def view_point_mask(navgrid: NavGrid, obj: HouseObject, radius_m: float) -> np.ndarray:
-    """(rows, cols) bool: navigable cells whose centres are within ``radius_m`` metres of the
-    object's floor footprint (measured to the nearest footprint cell centre; an object thinner
-    than a cell counts as the cell of its centre)."""
+    """(rows, cols) bool: navigable cells within ``radius_m`` metres of the object's floor
+    footprint, measured around walls (fast marching over the floor minus solid walls), so a
+    cell behind a wall from the object is not a view point even when it is near in a straight
+    line. Furniture does not block the measure: one sees over it. An object thinner than a
+    cell counts as the cell of its centre."""
     frame = navgrid.frame
     footprint = np.zeros(frame.shape, dtype=bool)
     footprint[rasterize_polygon(frame, obj.footprint())] = True
@@ -413,11 +415,14 @@ def view_point_mask(navgrid: NavGrid, obj: HouseObject, radius_m: float) -> np.n
     rows, cols = np.nonzero(footprint)
     if rows.size == 0:
         return out
-    # The distance transform only needs the footprint's box grown by the radius.
+    # The distance only matters within the footprint's box grown by the radius.
     pad = int(math.ceil(radius_m / frame.cell_m)) + 1
     window = np.s_[max(rows.min() - pad, 0) : rows.max() + pad + 1, max(cols.min() - pad, 0) : cols.max() + pad + 1]
-    near = ndimage.distance_transform_edt(~footprint[window], sampling=frame.cell_m) <= radius_m
-    out[window] = near & navgrid.navigable[window]
+    domain = (navgrid.floor[window] & ~navgrid.walls[window]) | footprint[window]
+    phi = np.ma.MaskedArray(np.where(footprint[window], -1.0, 1.0), mask=~domain)
+    # As in geodesic_distance_field: the zero level set lies half a cell outside the footprint.
+    dist = np.ma.filled(skfmm.distance(phi, dx=frame.cell_m, order=2), np.inf) + 0.5 * frame.cell_m
+    out[window] = (footprint[window] | (dist <= radius_m)) & navgrid.navigable[window]
     return out
 
 

@@ -71,7 +71,8 @@ class NavGrid:
     free cell to the nearest blocked cell, 0 on blocked cells. ``navigable``: free and
     ``clearance_m > agent_radius_m``. ``components``: int32 labels of the 4-connected
     navigable components (1..n, 0 off the navigable set; 4-connected because fast marching
-    propagates along rows and columns).
+    propagates along rows and columns). ``walls``: cells covered by solid wall (door openings
+    excluded), which block lines of sight as well as motion.
     """
 
     frame: GridFrame
@@ -81,6 +82,7 @@ class NavGrid:
     clearance_m: np.ndarray
     navigable: np.ndarray
     components: np.ndarray
+    walls: np.ndarray
 
     def is_navigable(self, x, z):
         """Whether the agent's centre may stand at world (x, z) metres; scalars or arrays,
@@ -190,12 +192,13 @@ def build_navgrid(house: House, config: NavGridConfig | None = None) -> NavGrid:
         poly = np.asarray(room.polygon, dtype=float)
         for p0, p1 in zip(poly, np.roll(poly, -1, axis=0)):
             floor[rasterize_segment(frame, p0, p1)] = True
-    free = floor & ~_wall_mask(house, frame, config) & ~_obstacle_mask(house, frame, config)
+    walls = _wall_mask(house, frame, config)
+    free = floor & ~walls & ~_obstacle_mask(house, frame, config)
     # edt measures to the nearest zero (blocked) cell; the margin guarantees one exists.
     clearance = ndimage.distance_transform_edt(free, sampling=config.cell_m)
     navigable = free & (clearance > config.agent_radius_m)
     components, _ = ndimage.label(navigable)
-    return NavGrid(frame, config, floor, free, clearance, navigable, components.astype(np.int32))
+    return NavGrid(frame, config, floor, free, clearance, navigable, components.astype(np.int32), walls)
 
 
 def geodesic_distance_field(navgrid: NavGrid, goal_mask: np.ndarray) -> np.ndarray:

@@ -1,0 +1,74 @@
+"""Configuration of the language reasoning: which scorer backend, how to reach a chat
+endpoint, where answers are cached, and what tokens cost."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+# The offline scorer (sentence embeddings, no network); every other backend is a chat model.
+OFFLINE_BACKEND = "minilm"
+OPENAI_PREFIX = "openai:"
+
+
+@dataclass(frozen=True)
+class LLMConfig:
+    """Settings of the semantic scorer's language model.
+
+    ``backend``: ``"minilm"`` (the offline embedding scorer) or ``"openai:MODEL"``, any
+    model of an OpenAI-compatible chat endpoint (OpenAI, vLLM, Ollama, llama.cpp server).
+    ``base_url``: the endpoint, e.g. ``http://localhost:8000/v1``; None is api.openai.com.
+    The API key is read from the environment variable ``api_key_env`` only, never from a
+    file; a server at ``base_url`` may need none. ``cache_path``: SQLite file of cached
+    answers (``~`` expanded), None for no cache. Prices are US dollars per 1,000 tokens,
+    for cost estimates only (defaults: gpt-3.5-turbo-0125, the paper's model family).
+    """
+
+    backend: str = OFFLINE_BACKEND
+    base_url: str | None = None
+    api_key_env: str = "OPENAI_API_KEY"
+    cache_path: str | None = "~/.cache/voronav/llm_responses.sqlite"
+    timeout_s: float = 60.0  # per HTTP request
+    max_retries: int = 4  # further tries after a rate limit, 5xx, timeout or connection error
+    backoff_s: float = 1.0  # wait before the first retry; doubles each retry (with jitter)
+    backoff_max_s: float = 30.0  # longest wait between two tries
+    temperature: float = 0.0
+    max_tokens: int = 512  # per answer
+    price_prompt_per_1k: float = 0.0005
+    price_completion_per_1k: float = 0.0015
+
+    def __post_init__(self) -> None:
+        if self.backend != OFFLINE_BACKEND and not (
+            self.backend.startswith(OPENAI_PREFIX) and self.backend[len(OPENAI_PREFIX):].strip()
+        ):
+            raise ValueError(
+                f"LLMConfig.backend: expected {OFFLINE_BACKEND!r} or 'openai:MODEL' (e.g. 'openai:gpt-4o-mini'), "
+                f"got {self.backend!r}"
+            )
+        positive = {"timeout_s": self.timeout_s, "backoff_max_s": self.backoff_max_s}
+        for name, value in positive.items():
+            if not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"LLMConfig.{name}: expected a positive number of seconds, got {value!r}")
+        non_negative = {"backoff_s": self.backoff_s, "temperature": self.temperature,
+                        "price_prompt_per_1k": self.price_prompt_per_1k,
+                        "price_completion_per_1k": self.price_completion_per_1k}
+        for name, value in non_negative.items():
+            if not (value >= 0 and math.isfinite(value)):
+                raise ValueError(f"LLMConfig.{name}: expected a finite value >= 0, got {value!r}")
+        if self.max_retries < 0:
+            raise ValueError(f"LLMConfig.max_retries: expected an integer >= 0, got {self.max_retries!r}")
+        if self.max_tokens < 1:
+            raise ValueError(f"LLMConfig.max_tokens: expected a positive integer, got {self.max_tokens!r}")
+        if not self.api_key_env:
+            raise ValueError("LLMConfig.api_key_env: expected the name of an environment variable, got ''")
+
+    @property
+    def model(self) -> str | None:
+        """The chat model name of an ``openai:`` backend, else None."""
+        if self.backend.startswith(OPENAI_PREFIX):
+            return self.backend[len(OPENAI_PREFIX):].strip()
+        return None
+
+    def cost_usd(self, prompt_tokens: int, completion_tokens: int) -> float:
+        """Estimated price of that many tokens (network tokens only; cached answers are free)."""
+        return (prompt_tokens * self.price_prompt_per_1k + completion_tokens * self.price_completion_per_1k) / 1000.0
