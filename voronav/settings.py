@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from voronav.config import apply_overrides, load_yaml
 from voronav.planning.agents import AgentConfig
+from voronav.reasoning.config import LLMConfig
 from voronav.eval.metrics import EvalConfig
 from voronav.sim.env import EnvConfig
 from voronav.sim.episodes import EpisodeConfig
@@ -20,6 +21,7 @@ class Settings:
     episodes: EpisodeConfig = field(default_factory=EpisodeConfig)  # goals, success rule, navigable grid
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)  # procedural houses
     agent: AgentConfig = field(default_factory=AgentConfig)  # map, RVG, local policy, goal selection
+    reasoning: LLMConfig = field(default_factory=LLMConfig)  # semantic scorer: minilm or openai:MODEL
     eval: EvalConfig = field(default_factory=EvalConfig)  # metric constants, failure-taxonomy thresholds
 
     @property

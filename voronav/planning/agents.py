@@ -9,7 +9,13 @@ from voronav.mapping.config import MapConfig
 from voronav.perception.detector import GroundTruthDetector
 from voronav.planning.local_policy import LocalPolicyConfig
 from voronav.planning.navigator import NavigatorConfig, Navigator
-from voronav.planning.selectors import FrontierSelector, RandomSelector, SelectorConfig, VoronoiSelector
+from voronav.planning.selectors import (
+    FrontierSelector,
+    L3MVNSelector,
+    RandomSelector,
+    SelectorConfig,
+    VoronoiSelector,
+)
 
 
 @dataclass(frozen=True)
@@ -28,26 +34,49 @@ class AgentConfig:
                 raise ValueError(f"agent.{name} is {value} but agent.map.cell_m is {self.map.cell_m}: they must match")
 
 
-def _selectors(config: AgentConfig):
-    return {
-        "random": lambda: RandomSelector(config.selector),
-        "frontier": lambda: FrontierSelector(config.selector),
-        "voronoi": lambda: VoronoiSelector(config.selector, config.rvg),
-    }
+# Agents with a semantic scorer: (use path descriptions, use farsight descriptions); Table 2.
+_SEMANTIC_AGENTS = {"voronav": (True, True), "voro-path": (True, False), "voro-farsight": (False, True)}
+AGENT_NAMES: tuple[str, ...] = ("random", "frontier", "voronoi", "voronav", "l3mvn", "voro-path", "voro-farsight")
 
 
-AGENT_NAMES: tuple[str, ...] = ("random", "frontier", "voronoi")
+def make_scorer(reasoning, label_names, use_path: bool = True, use_farsight: bool = True):
+    """The semantic scorer of ``reasoning.backend``: ``minilm`` (offline sentence embeddings) or
+    ``openai:MODEL`` (an OpenAI-compatible chat endpoint). Farsight views are captioned from
+    the simulator's semantic frames (the built-in simulator's captioner)."""
+    from voronav.perception.captioner import SemanticCaptioner
+
+    captioner = SemanticCaptioner(label_names) if use_farsight else None
+    if reasoning.backend == "minilm":
+        from voronav.reasoning.embedding_scorer import EmbeddingScorer
+
+        return EmbeddingScorer(captioner=captioner, use_path=use_path, use_farsight=use_farsight)
+    from voronav.reasoning.llm_client import make_client
+    from voronav.reasoning.llm_scorer import LLMScorer
+
+    return LLMScorer(make_client(reasoning), captioner, use_path=use_path, use_farsight=use_farsight)
 
 
 def make_agent(name: str, settings) -> Navigator:
     """Build agent ``name`` (one of AGENT_NAMES) from a :class:`voronav.settings.Settings`:
-    its ``agent`` section, the simulator's camera and semantic label ids. Episodes are seeded
-    through ``Agent.reset``."""
+    its ``agent`` and ``reasoning`` sections, the simulator's camera and semantic label ids.
+    Episodes are seeded through ``Agent.reset``."""
     from voronav.sim.env import label_vocabulary
 
-    config, camera, label_names = settings.agent, settings.env.camera, label_vocabulary().names
-    selectors = _selectors(config)
-    if name not in selectors:
+    if name not in AGENT_NAMES:
         raise ValueError(f"unknown agent {name!r}; expected one of {', '.join(AGENT_NAMES)}")
+    config, camera, label_names = settings.agent, settings.env.camera, label_vocabulary().names
+    if name == "random":
+        selector = RandomSelector(config.selector)
+    elif name == "frontier":
+        selector = FrontierSelector(config.selector)
+    elif name == "voronoi":
+        selector = VoronoiSelector(config.selector, config.rvg)
+    elif name == "l3mvn":
+        # L3MVN scores frontiers from the objects around them; it has no farsight images.
+        selector = L3MVNSelector(config.selector, make_scorer(settings.reasoning, label_names, True, False))
+    else:
+        use_path, use_farsight = _SEMANTIC_AGENTS[name]
+        selector = VoronoiSelector(config.selector, config.rvg,
+                                   make_scorer(settings.reasoning, label_names, use_path, use_farsight))
     detector = GroundTruthDetector(label_names, config.map.categories)
-    return Navigator(name, selectors[name](), detector, camera, config.map, config.policy, config.navigator)
+    return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator)
