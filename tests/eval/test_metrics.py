@@ -19,8 +19,9 @@ def test_sca_by_hand():
 
 
 def test_sea_by_hand():
-    assert sea(True, 36.0, 12.0, gamma=1.0) == pytest.approx(0.5)
-    assert sea(True, 36.0, 12.0, gamma=0.002) == pytest.approx(0.001)
+    # 36 m^2 = 360000 cm^2, sqrt = 600; over 12 m of path
+    assert sea(True, 36.0, 12.0, gamma=1.0) == pytest.approx(50.0)
+    assert sea(True, 36.0, 12.0, gamma=0.002) == pytest.approx(0.1)
     assert sea(True, 36.0, 0.0, gamma=1.0) == 0.0
     assert sea(False, 36.0, 12.0, gamma=1.0) == 0.0
 

@@ -7,11 +7,13 @@ field (a legitimate use of env internals in a test) and a seeded wanderer.
 import functools
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
 
 from voronav import cli
+from voronav.errors import InputError
 from voronav.eval.parallel import WorkerError
 from voronav.eval.results import REQUIRED_FIELDS, TruncatedResultsWarning, read_results, result_key
 from voronav.eval.runner import (
@@ -211,6 +213,9 @@ def test_two_workers_give_the_same_results_as_one(settings, bench, tmp_path):
     two = evaluate(wander_runner(settings), houses, episodes, tmp_path / "two.jsonl", workers=2, progress=False)
     assert one.run == two.run and two.completed == len(episodes)
     assert strip_time(read_results(tmp_path / "one.jsonl")) == strip_time(read_results(tmp_path / "two.jsonl"))
+    evaluate(wander_runner(settings), houses, episodes[::-1], tmp_path / "rev.jsonl", progress=False)
+    assert strip_time(read_results(tmp_path / "one.jsonl")) == strip_time(read_results(tmp_path / "rev.jsonl"))
+    assert len({r["steps"] for r in read_results(tmp_path / "one.jsonl")}) > 1  # the episodes do differ
 
 
 def test_agent_that_cannot_be_built_stops_the_workers(settings, bench, tmp_path):
@@ -312,6 +317,13 @@ def test_cli_eval_unknown_agent_is_a_clear_error(tmp_path, capsys):
     assert "NoSuch" in err and "tests.eval.test_runner" in err
 
 
+def test_missing_ray_is_a_clear_error(settings, bench, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
+    houses, episodes = bench
+    with pytest.raises(InputError, match=r"pip install 'voronav\[ray\]'"):
+        evaluate(wander_runner(settings), houses, episodes, tmp_path / "r.jsonl", ray_address="local", progress=False)
+
+
 def test_ray_backend_matches_local_run(settings, bench, tmp_path):
     pytest.importorskip("ray")
     houses, episodes = bench
@@ -319,3 +331,12 @@ def test_ray_backend_matches_local_run(settings, bench, tmp_path):
     evaluate(wander_runner(settings), houses, episodes, tmp_path / "ray.jsonl", ray_address="local", workers=2,
              progress=False)
     assert strip_time(read_results(tmp_path / "local.jsonl")) == strip_time(read_results(tmp_path / "ray.jsonl"))
+
+
+def test_on_episode_hook_sees_env_agent_and_result(settings, bench, tmp_path):
+    houses, episodes = bench
+    seen = []
+    runner = EpisodeRunner("wander", settings, factory=WanderAgent,
+                           on_episode=lambda env, agent, r: seen.append((env.house.id, agent.name, r["episode_id"])))
+    evaluate(runner, houses, episodes[:3], tmp_path / "r.jsonl", progress=False)
+    assert seen == [(e.scene_id, "wander", e.episode_id) for e in episodes[:3]]

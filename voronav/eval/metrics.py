@@ -3,10 +3,12 @@
 Per episode: Success S in {0, 1}; SPL = S * l / max(p, l) (Anderson et al. 2018) with l the
 start-to-goal geodesic distance and p the path length; SCA = S * (1 - eta * C / F) with C
 collisions and F forward steps; SEA = S * gamma * sqrt(A) / L with A the explored area and
-L the path length. The paper leaves the units of A unstated; here A is in square metres
-and L in metres, so sqrt(A) / L is dimensionless and gamma defaults to 1 (the paper's
-0.002 / 0.01 would scale it down without meaning in these units). Dataset values are means
-over episodes.
+L the path length. The paper leaves the units of A unstated; here A is in square
+centimetres and L in metres, with the paper's gamma (0.002 for HM3D, 0.01 for HSSD): that
+is the reading under which typical episodes (tens of m^2 seen over several metres) land on
+the scale of the paper's Table 4 (SEA about 0.2), where square metres would give values
+a hundred times smaller. ``explored_area_m2`` is stored in the results, so any other
+convention can be recomputed. Dataset values are means over episodes.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ class MetricConfig:
     """Discount factors of SCA (eta: 0.1 HM3D, 1 HSSD in the paper) and SEA (gamma)."""
 
     sca_eta: float = 0.1
-    sea_gamma: float = 1.0
+    sea_gamma: float = 0.002
 
 
 @dataclass(frozen=True)
@@ -65,10 +67,10 @@ def sca(success: bool, collisions: int, forward_steps: int, eta: float) -> float
 
 
 def sea(success: bool, explored_m2: float, path_m: float, gamma: float) -> float:
-    """Success weighted by explored area: gamma * sqrt(A m^2) / L m (0 when L is 0)."""
+    """Success weighted by explored area: gamma * sqrt(A in cm^2) / (L in m); 0 when L is 0."""
     if not success or path_m <= 0.0:
         return 0.0
-    return gamma * math.sqrt(max(explored_m2, 0.0)) / path_m
+    return gamma * math.sqrt(max(explored_m2, 0.0) * 1e4) / path_m
 
 
 def failure_class(success: bool, target_detected: bool, target_seen: bool, detection_correct: bool | None = None) -> str:
