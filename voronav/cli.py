@@ -89,12 +89,23 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from voronav.eval.runner import EpisodeRunner, default_agent, evaluate, load_benchmark
     from voronav.settings import load_settings
 
-    settings = load_settings(args.config, args.set)
+    overrides = list(args.set)
+    for flag, field in ((args.llm, "backend"), (args.llm_base_url, "base_url"), (args.llm_cache, "cache_path")):
+        if flag is not None:
+            overrides.append(f"reasoning.{field}={json.dumps(flag)}")
+    if args.save_video:
+        overrides.append("agent.navigator.record_frames=true")
+    settings = load_settings(args.config, overrides)
     houses, episodes = load_benchmark(settings, args.houses, args.episodes, per_house=args.per_house,
                                       episode_seed=args.episode_seed, limit=args.limit)
     agent = args.agent or default_agent()
     out = args.out or f"results/{agent.replace(':', '.')}.jsonl"
-    runner = EpisodeRunner(agent, settings, args.seed)
+    on_episode = None
+    if args.save_viz:
+        from voronav.viz.episode_plot import EpisodeVisualizer
+
+        on_episode = EpisodeVisualizer(args.save_viz, settings.agent.rvg, video=args.save_video)
+    runner = EpisodeRunner(agent, settings, args.seed, on_episode=on_episode)
     try:
         with _brief_warnings("eval"):
             summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
@@ -179,6 +190,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--retry-errors", action="store_true", help="run again episodes whose result is an error")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default=None, help="RESULTS.jsonl to append to (default: results/<agent>.jsonl)")
+    p.add_argument("--llm", default=None, metavar="BACKEND",
+                   help="semantic scorer: minilm (offline, default) or openai:MODEL (key from OPENAI_API_KEY)")
+    p.add_argument("--llm-base-url", default=None, metavar="URL", help="OpenAI-compatible endpoint (vLLM, Ollama, ...)")
+    p.add_argument("--llm-cache", default=None, metavar="PATH", help="SQLite response cache file")
+    p.add_argument("--save-viz", default=None, metavar="DIR",
+                   help="write a PNG per episode (agent map, RVG, trajectory, truth) and the decision log")
+    p.add_argument("--save-video", action="store_true", help="with --save-viz: also an MP4 of the RGB frames")
     p.set_defaults(func=_cmd_eval)
 
     p = sub.add_parser("report", help="Markdown tables (Success, SPL, SCA, SEA, DTG, failures) of results files")

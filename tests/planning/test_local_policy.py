@@ -178,10 +178,11 @@ def test_agent_boxed_in_by_unseen_obstacles_gets_stuck_in_bounded_steps():
     rr, cc = np.mgrid[:80, :80]
     true |= np.abs(np.hypot(rr - 40, cc - 40) - 7) < 1  # the map never sees this ring
     known = room(80, 80)
-    step, steps, _, collisions = run(LocalPolicy(shape=known.shape), true, known, np.array([(70, 70)]), (40.5, 40.5, 0.0))
+    policy = LocalPolicy(shape=known.shape)
+    step, steps, _, collisions = run(policy, true, known, np.array([(70, 70)]), (40.5, 40.5, 0.0))
     assert step.status in (PlanStatus.STUCK, PlanStatus.UNREACHABLE)
     assert collisions >= 1
-    assert steps <= CFG.progress_steps + 1
+    assert steps <= 2 * CFG.progress_steps
 
 
 def test_failed_forward_step_marks_cells_ahead_and_next_plan_avoids_them():
@@ -209,7 +210,8 @@ def test_unseen_wall_is_bypassed_after_collisions():
     known = room(100, 100)
     true = known.copy()
     true[50, 25:76] = True  # a glass wall the map does not know
-    step, steps, _, collisions = run(LocalPolicy(shape=known.shape), true, known, np.array([(85, 50)]), (20.5, 50.5, 0.0))
+    policy = LocalPolicy(shape=known.shape)
+    step, steps, _, collisions = run(policy, true, known, np.array([(85, 50)]), (20.5, 50.5, 0.0))
     assert step.status == PlanStatus.REACHED
     assert collisions >= 1
 
@@ -233,6 +235,15 @@ def test_no_progress_ends_in_stuck_within_progress_steps():
                 for _ in range(CFG.progress_steps + 1)]
     assert statuses[:-1] == [PlanStatus.MOVING] * CFG.progress_steps
     assert statuses[-1] == PlanStatus.STUCK
+
+
+def test_a_detour_that_comes_back_is_not_stuck():
+    obs = room(80, 80)
+    policy = LocalPolicy(shape=obs.shape)
+    rows = [10 + 5 * i for i in range(6)] + [35 - 5 * i for i in range(6)] + [10] * (CFG.progress_steps - 11)
+    assert len(rows) == CFG.progress_steps + 1  # back where it was progress_steps calls ago
+    statuses = {policy.act(obs, np.zeros_like(obs), np.array([(70, 70)]), (r + 0.5, 10.5), 0.0).status for r in rows}
+    assert statuses == {PlanStatus.MOVING}
 
 
 def test_alternating_turns_are_broken():

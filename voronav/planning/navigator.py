@@ -40,6 +40,7 @@ class NavigatorConfig:
     max_goal_attempts: int = 4  # subgoals tried in one step before turning in place
     max_target_attempts: int = 3  # failed approaches to a target region before it is ignored
     revisit_radius_m: float = 0.5  # arriving this close to an earlier look-around skips a new one
+    record_frames: bool = False  # keep every RGB frame of the episode (for videos)
 
 
 @dataclass
@@ -87,6 +88,7 @@ class _EpisodeMemory:
     ignored_target: np.ndarray | None = None
     target_failures: int = 0
     idle_turns: int = 0  # consecutive turns taken because no subgoal was left
+    frames: list = field(default_factory=list)  # RGB frames, when NavigatorConfig.record_frames
     last_pose: Pose | None = None
     last_action: int | None = None
     stats: AgentStats = field(default_factory=AgentStats)
@@ -132,6 +134,8 @@ class Navigator:
             self.policy.observe_step((*self._rcf(m.last_pose), m.last_pose.yaw), (*self._rcf(pose), pose.yaw),
                                      m.last_action)
         m.map.update(observation["depth"][..., 0], pose, self.detector.labels(observation))
+        if self.config.record_frames:
+            m.frames.append(observation["rgb"])
         action = self._decide(observation, pose)
         m.last_pose, m.last_action = pose, action
         return int(action)

@@ -72,7 +72,41 @@ def save_episode_video(path: str | Path, frames: list[np.ndarray], fps: int = 8)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
-    except (ImportError, ValueError, RuntimeError) as exc:
-        raise RuntimeError(f"cannot write {path}: MP4 needs imageio-ffmpeg (pip install 'voronav[video]'): {exc}") from None
+        import imageio_ffmpeg  # noqa: F401  (imageio would silently pick another writer without it)
+    except ImportError:
+        raise RuntimeError(f"cannot write {path}: MP4 needs imageio-ffmpeg (pip install 'voronav[video]')") from None
+    imageio.mimwrite(path, frames, format="FFMPEG", fps=fps, macro_block_size=1)
     return path
+
+
+class EpisodeVisualizer:
+    """``voronav eval --save-viz DIR``: after each episode, a PNG (and with ``video`` an MP4)
+    named after the episode, plus the agent's decision log as JSON lines. A plain class so it
+    pickles into worker processes."""
+
+    def __init__(self, out_dir: str | Path, rvg_config: RVGConfig, video: bool = False):
+        self.out_dir = Path(out_dir)
+        self.rvg_config = rvg_config
+        self.video = video
+
+    def __call__(self, env, agent, result: dict) -> None:
+        import json
+
+        stem = f"{result['agent']}_{result['episode_id']}".replace("/", "_").replace(":", "_")
+        save_episode_picture(self.out_dir / f"{stem}.png", env, agent, result, self.rvg_config)
+        log = agent.stats().log
+        if log:
+            with open(self.out_dir / f"{stem}.decisions.jsonl", "w") as f:
+                for entry in log:
+                    f.write(json.dumps(entry, default=_jsonable) + "\n")
+        if self.video and agent.memory.frames:
+            save_episode_video(self.out_dir / f"{stem}.mp4", agent.memory.frames)
+
+
+def _jsonable(value):
+    """JSON fallback for decision logs: numpy values as plain numbers/lists, anything else as text."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
