@@ -161,62 +161,55 @@ class _TolerantParser:
         return self._bare(stop=":=,}\n")
 
     def _object(self, depth: int) -> dict:
-        self.i += 1
         out: dict = {}
-        expect_comma = False
-        while True:
-            self._skip()
-            if self._eof():
-                self.repairs.add("closed a cut-off answer")
-                return out
-            c = self.s[self.i]
-            if c == "}":
-                self.i += 1
-                return out
-            if c == ",":
-                if not expect_comma:
-                    self.repairs.add("removed extra commas")
-                self.i += 1
-                expect_comma = False
-                continue
-            if expect_comma:
-                self.repairs.add("added missing commas")
+
+        def member() -> None:
             key = self._key()
             self._skip()
             if self._eof():
                 self.repairs.add("closed a cut-off answer")
-                return out
+                return
             if self.s[self.i] not in ":=":
                 raise _Unreadable(f"expected ':' after key {key!r}")
             if self.s[self.i] == "=":
                 self.repairs.add("read '=' as ':'")
             self.i += 1
             out[key] = self.value(depth + 1)
-            expect_comma = True
+
+        self._members("}", member)
+        return out
 
     def _array(self, depth: int) -> list:
-        self.i += 1
         out: list = []
-        expect_comma = False
+        self._members("]", lambda: out.append(self.value(depth + 1)))
+        return out
+
+    def _members(self, closer: str, member: Callable[[], None]) -> None:
+        """Read comma-separated members up to ``closer``, tolerating missing, doubled and
+        trailing commas and a missing closer at the end of the text."""
+        self.i += 1
+        last = "open"  # what came last: "open", "member" or "comma"
         while True:
             self._skip()
             if self._eof():
                 self.repairs.add("closed a cut-off answer")
-                return out
+                return
             c = self.s[self.i]
-            if c == "]":
+            if c == closer:
+                if last == "comma":
+                    self.repairs.add("removed trailing commas")
                 self.i += 1
-                return out
+                return
             if c == ",":
-                if not expect_comma:
+                if last != "member":
                     self.repairs.add("removed extra commas")
                 self.i += 1
-                expect_comma = False
+                last = "comma"
                 continue
-            if expect_comma:
+            if last == "member":
                 self.repairs.add("added missing commas")
-            out.append(self.value(depth + 1))
-            expect_comma = True
+            member()
+            last = "member"
 
 
 def json_values(text: str) -> list[tuple[object, list[str]]]:
@@ -243,7 +236,7 @@ def json_values(text: str) -> list[tuple[object, list[str]]]:
         except (_Unreadable, RecursionError):
             i = j + 1
             continue
-        found.append((value, sorted(parser.repairs)))
+        found.append((value, sorted(parser.repairs) or ["read non-strict JSON"]))
         i = max(parser.i, j + 1)
 
 
