@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from voronav.graph.config import RVGConfig
 from voronav.mapping.config import MapConfig
 from voronav.perception.detector import GroundTruthDetector
+from voronav.perception.noisy_detector import NoiseConfig, NoisyGroundTruthDetector
 from voronav.planning.local_policy import LocalPolicyConfig
 from voronav.planning.navigator import NavigatorConfig, Navigator
 from voronav.planning.selectors import (
@@ -27,8 +28,14 @@ class AgentConfig:
     policy: LocalPolicyConfig = field(default_factory=LocalPolicyConfig)
     navigator: NavigatorConfig = field(default_factory=NavigatorConfig)
     selector: SelectorConfig = field(default_factory=SelectorConfig)
+    # Where masks come from: "ground_truth" (simulator semantics, the paper's appendix B.3
+    # setting), "noisy" (ground truth with the noise model below, for the failure study).
+    detector: str = "ground_truth"
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
 
     def __post_init__(self) -> None:
+        if self.detector not in ("ground_truth", "noisy"):
+            raise ValueError(f"agent.detector: expected 'ground_truth' or 'noisy', got {self.detector!r}")
         for name, value in (("rvg.cell_m", self.rvg.cell_m), ("policy.cell_m", self.policy.cell_m)):
             if abs(value - self.map.cell_m) > 1e-12:
                 raise ValueError(f"agent.{name} is {value} but agent.map.cell_m is {self.map.cell_m}: they must match")
@@ -78,5 +85,8 @@ def make_agent(name: str, settings) -> Navigator:
         use_path, use_farsight = _SEMANTIC_AGENTS[name]
         selector = VoronoiSelector(config.selector, config.rvg,
                                    make_scorer(settings.reasoning, label_names, use_path, use_farsight))
-    detector = GroundTruthDetector(label_names, config.map.categories)
+    if config.detector == "noisy":
+        detector = NoisyGroundTruthDetector(label_names, config.map.categories, config.noise)
+    else:
+        detector = GroundTruthDetector(label_names, config.map.categories)
     return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator)

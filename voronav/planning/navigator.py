@@ -111,6 +111,8 @@ class Navigator:
     # -- Agent protocol ---------------------------------------------------------------------
 
     def reset(self, target_category: str, seed: int) -> None:
+        if hasattr(self.detector, "reset"):  # detectors with per-episode randomness (noise models)
+            self.detector.reset(seed)
         self.memory = _EpisodeMemory(target_category, np.random.default_rng(seed),
                                      look_around_left=self.config.look_around_turns)
 
