@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from voronav.planning.actions import Action
+from voronav.sim.actions import Action
 from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig, PlanStatus
 
 MAP_CELLS = 960

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from voronav.planning.actions import Action
+from voronav.sim.actions import Action
 from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig, PlanStatus
 
 CFG = LocalPolicyConfig()

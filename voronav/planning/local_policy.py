@@ -54,7 +54,7 @@ import skfmm
 from scipy import ndimage
 
 from voronav.geometry.pose import wrap_angle
-from voronav.planning.actions import Action
+from voronav.sim.actions import Action
 
 GridPose = tuple[float, float, float]  # (row, col) continuous cells, yaw radians
 Box = tuple[int, int, int, int]  # (r0, r1, c0, c1), half-open, map cells
@@ -221,25 +221,6 @@ class LocalPolicy:
         window: tuple[slice, slice] | None = None,
         reach_m: float | None = None,
     ) -> PlanStep:
-        """Next action towards ``goal``; see :meth:`_act` for the arguments. Counts down an
-        escape (see :meth:`escape`) by one call."""
-        try:
-            return self._act(obstacle, visited, goal, agent_rc, yaw, window=window, reach_m=reach_m)
-        finally:
-            if self.state.escape_left > 0:
-                self.state.escape_left -= 1
-
-    def _act(
-        self,
-        obstacle: np.ndarray,
-        visited: np.ndarray,
-        goal: np.ndarray,
-        agent_rc: tuple[float, float],
-        yaw: float,
-        *,
-        window: tuple[slice, slice] | None = None,
-        reach_m: float | None = None,
-    ) -> PlanStep:
         """Next action towards ``goal``.
 
         obstacle : (H, W) bool, obstacle cells (undilated).
@@ -253,8 +234,16 @@ class LocalPolicy:
         reach_m : goal reached within this distance, metres (default ``goal_reached_m``).
 
         Map content never raises (an agent on an obstacle, a goal off the map or boxed in
-        give a status); wrong shapes or a non-finite pose raise ValueError.
+        give a status); wrong shapes or a non-finite pose raise ValueError. Each call counts
+        down an escape (see :meth:`escape`).
         """
+        try:
+            return self._plan_step(obstacle, visited, goal, agent_rc, yaw, window, reach_m)
+        finally:
+            if self.state.escape_left > 0:
+                self.state.escape_left -= 1
+
+    def _plan_step(self, obstacle, visited, goal, agent_rc, yaw, window, reach_m) -> PlanStep:
         cfg, st = self.config, self.state
         shape = st.collision.shape
         for name, a in (("obstacle", obstacle), ("visited", visited)):

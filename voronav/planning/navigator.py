@@ -21,7 +21,7 @@ from voronav.geometry.pose import Pose
 from voronav.mapping.config import MapConfig
 from voronav.mapping.semantic_map import SemanticMap
 from voronav.perception.detector import Detector
-from voronav.planning.actions import Action
+from voronav.sim.actions import Action
 from voronav.planning.agent_api import AgentStats
 from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig
 

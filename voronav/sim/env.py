@@ -23,6 +23,7 @@ from gymnasium import spaces
 
 from voronav.geometry.camera import CameraConfig
 from voronav.geometry.pose import Pose, wrap_angle
+from voronav.sim.actions import Action
 from voronav.sim.assets import load_asset_database
 from voronav.sim.categories import GOAL_TASK_IDS, LabelVocabulary
 from voronav.sim.episodes import Episode, EpisodeConfig, GoalDistanceCache
@@ -31,8 +32,8 @@ from voronav.sim.navgrid import try_move
 from voronav.sim.renderer import Frame, Renderer
 from voronav.sim.scene import build_scene_mesh
 
-STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = range(6)
-ACTION_NAMES = ("stop", "move_forward", "turn_left", "turn_right", "look_up", "look_down")
+STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = Action
+ACTION_NAMES = tuple(a.name.lower() for a in Action)
 
 
 @dataclass(frozen=True)
