@@ -48,20 +48,27 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
     from voronav.geometry.pose import Pose
     from voronav.graph.rvg import extract_rvg
     from voronav.planning.agents import make_agent
+    from voronav.sim.categories import GOAL_CATEGORIES
     from voronav.sim.env import ObjectNavEnv
     from voronav.sim.episodes import GoalDistanceCache, sample_house_episodes
     from voronav.sim.renderer import Renderer
     from voronav.sim.sources import load_houses
 
     cpu = _pin_one_core()
-    spec = houses or "generated:1:0"
-    house = load_houses(spec)[0]
+    spec = houses or "generated:10:0"
+    candidates = load_houses(spec)
+    # The first house that lacks some goal category (see below), else the first house.
+    house = next((h for h in candidates if any(not h.objects_of_type(*t) for t in GOAL_CATEGORIES.values())),
+                 candidates[0])
     env_cfg = dataclasses.replace(settings.env, max_steps=max_steps)
     cache = GoalDistanceCache(settings.episodes)
     episodes, _ = sample_house_episodes(house, 1, 0, cache)
     if not episodes:
         raise ValueError(f"bench: house {house.id!r} of {spec!r} has no reachable goal category; pick another house")
-    episode = episodes[0]
+    # Look for a category the house does not have, so the agent explores for all max_steps and
+    # the map, the RVG and the local policy are timed on a well-explored house.
+    absent = [c for c, types in GOAL_CATEGORIES.items() if not house.objects_of_type(*types)]
+    episode = dataclasses.replace(episodes[0], object_category=absent[0]) if absent else episodes[0]
     env = ObjectNavEnv(house, env_cfg, goal_cache=cache)
     agent = make_agent("voronoi", settings)
 

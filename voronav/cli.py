@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = with_config(sub.add_parser("bench", help="median milliseconds per pipeline stage"))
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--houses", default=None, help="house source for the benchmark (default: a generated house)")
+    p.add_argument("--houses", default=None, help="house source for the benchmark (default: generated:10:0)")
     p.add_argument("--repeats", type=int, default=30)
     p.set_defaults(func=_cmd_bench)
 
