@@ -43,8 +43,9 @@ def _pin_one_core() -> int | None:
     return cpu
 
 
-def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps: int = 150) -> dict:
-    """Run the benchmark; returns the JSON-able result (stage medians plus machine and settings)."""
+def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps: int = 150, pin: bool = True) -> dict:
+    """Run the benchmark; returns the JSON-able result (stage medians plus machine and settings).
+    ``pin`` pins the whole process to one CPU first (what ``voronav bench`` does)."""
     from voronav.geometry.pose import Pose
     from voronav.graph.rvg import extract_rvg
     from voronav.planning.agents import make_agent
@@ -54,7 +55,7 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
     from voronav.sim.renderer import Renderer
     from voronav.sim.sources import load_houses
 
-    cpu = _pin_one_core()
+    cpu = _pin_one_core() if pin else None
     spec = houses or "generated:10:0"
     candidates = load_houses(spec)
     # The first house that lacks some goal category (see below), else the first house.
