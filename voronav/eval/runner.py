@@ -310,6 +310,9 @@ class EpisodeRunner:
         for ep in episodes:
             record = run_episode(env, agent, ep, agent_name=self.agent, run=self.run, seed=self.seed,
                                  config=self.settings.eval)
+            stats = agent.stats()
+            record["llm_cost_usd"] = self.settings.reasoning.cost_usd(
+                getattr(stats, "llm_prompt_tokens", 0), getattr(stats, "llm_completion_tokens", 0))
             if self.on_episode is not None:
                 try:
                     self.on_episode(env, agent, record)

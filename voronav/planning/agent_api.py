@@ -25,7 +25,9 @@ class AgentStats:
     target_world_xz: list[tuple[float, float]] = field(default_factory=list)
     decisions: int = 0
     llm_calls: int = 0
-    llm_tokens: int = 0
+    llm_tokens: int = 0  # network tokens, prompt + completion (cached answers cost none)
+    llm_prompt_tokens: int = 0
+    llm_completion_tokens: int = 0
     log: list[dict] = field(default_factory=list)  # per decision: what was chosen and why
 
 

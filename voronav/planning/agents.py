@@ -29,13 +29,19 @@ class AgentConfig:
     navigator: NavigatorConfig = field(default_factory=NavigatorConfig)
     selector: SelectorConfig = field(default_factory=SelectorConfig)
     # Where masks come from: "ground_truth" (simulator semantics, the paper's appendix B.3
-    # setting), "noisy" (ground truth with the noise model below, for the failure study).
+    # setting), "noisy" (ground truth with the noise model below, for the failure study), or
+    # "grounded_sam" (Grounding DINO + SAM on the RGB frames, weights from the two local paths).
     detector: str = "ground_truth"
     noise: NoiseConfig = field(default_factory=NoiseConfig)
+    grounding_dino_path: str = ""
+    sam_path: str = ""
 
     def __post_init__(self) -> None:
-        if self.detector not in ("ground_truth", "noisy"):
-            raise ValueError(f"agent.detector: expected 'ground_truth' or 'noisy', got {self.detector!r}")
+        if self.detector not in ("ground_truth", "noisy", "grounded_sam"):
+            raise ValueError(f"agent.detector: expected ground_truth, noisy or grounded_sam, got {self.detector!r}")
+        if self.detector == "grounded_sam" and not (self.grounding_dino_path and self.sam_path):
+            raise ValueError("agent.detector grounded_sam needs agent.grounding_dino_path and agent.sam_path "
+                             "(local folders or Hugging Face cache ids of the weights)")
         for name, value in (("rvg.cell_m", self.rvg.cell_m), ("policy.cell_m", self.policy.cell_m)):
             if abs(value - self.map.cell_m) > 1e-12:
                 raise ValueError(f"agent.{name} is {value} but agent.map.cell_m is {self.map.cell_m}: they must match")
@@ -87,6 +93,10 @@ def make_agent(name: str, settings) -> Navigator:
                                    make_scorer(settings.reasoning, label_names, use_path, use_farsight))
     if config.detector == "noisy":
         detector = NoisyGroundTruthDetector(label_names, config.map.categories, config.noise)
+    elif config.detector == "grounded_sam":
+        from voronav.perception.grounded_sam import GroundedSAMDetector
+
+        detector = GroundedSAMDetector(config.grounding_dino_path, config.sam_path, config.map.categories)
     else:
         detector = GroundTruthDetector(label_names, config.map.categories)
     return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator)

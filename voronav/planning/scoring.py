@@ -49,8 +49,10 @@ class ScoreResult:
 
     scores: np.ndarray
     llm_calls: int = 0
-    llm_tokens: int = 0
+    llm_tokens: int = 0  # prompt_tokens + completion_tokens sent over the network
     log: dict = field(default_factory=dict)
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
 
 
 class SemanticScorer(Protocol):

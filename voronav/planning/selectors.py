@@ -136,8 +136,7 @@ class L3MVNSelector:
             x, z = m.grid.to_world(r, c)
             contexts.append(NeighborContext(i, float(x), float(z), (_path_objects(m, objs, offset),)))
         result = self.scorer.score(ctx.target, contexts)
-        ctx.stats.llm_calls += result.llm_calls
-        ctx.stats.llm_tokens += result.llm_tokens
+        _count_llm(ctx, result)
         scores = np.asarray(result.scores, dtype=float)
         order = np.argsort(-scores, kind="stable")
         best = int(order[0])
@@ -148,6 +147,14 @@ class L3MVNSelector:
                               "scores": scores.tolist(), "chosen": pick, "rule": "semantic" if semantic else "nearest",
                               **({"scorer": result.log} if result.log else {})})
         return self.frontiers.subgoal(ctx, *candidates[pick], score=float(scores[pick]))
+
+
+def _count_llm(ctx: SelectionContext, result) -> None:
+    """Add a scorer's language-model use to the episode's statistics."""
+    ctx.stats.llm_calls += result.llm_calls
+    ctx.stats.llm_tokens += result.llm_tokens
+    ctx.stats.llm_prompt_tokens += result.prompt_tokens
+    ctx.stats.llm_completion_tokens += result.completion_tokens
 
 
 def _category_window(m, radius_m: float):
@@ -208,8 +215,7 @@ class VoronoiSelector:
         result = None
         if self.scorer is not None:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors))
-            ctx.stats.llm_calls += result.llm_calls
-            ctx.stats.llm_tokens += result.llm_tokens
+            _count_llm(ctx, result)
         decision = decide(alpha, beta, None if result is None else result.scores, tie_break=cost)
         chosen = rvg.node(neighbors[decision.choice])
         ctx.stats.log.append({

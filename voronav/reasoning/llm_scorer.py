@@ -109,8 +109,8 @@ class LLMScorer:
             prompt_tokens=tally.prompt_tokens, completion_tokens=tally.completion_tokens,
             cached_tokens=tally.cached_tokens,
         )
-        return ScoreResult(scores, llm_calls=tally.calls,
-                           llm_tokens=tally.prompt_tokens + tally.completion_tokens, log=log)
+        return ScoreResult(scores, llm_calls=tally.calls, llm_tokens=tally.prompt_tokens + tally.completion_tokens,
+                           log=log, prompt_tokens=tally.prompt_tokens, completion_tokens=tally.completion_tokens)
 
     def _path_texts(self, ids: list[str], neighbors: list[NeighborContext], tally: _Tally, log: dict) -> list[str]:
         """Path description per area; areas with no mapped objects get NO_OBJECTS_TEXT and
