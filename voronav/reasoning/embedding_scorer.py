@@ -99,9 +99,18 @@ def load_sentence_model(path: str, device: str = "cpu") -> SentenceEncoder:
     (path, device)."""
     from sentence_transformers import SentenceTransformer
 
+    from transformers.utils import logging as hf_logging
+
     if not Path(path).is_dir():
         raise FileNotFoundError(f"sentence-embedding model folder {path!r} does not exist")
-    return SentenceTransformer(path, device=device, local_files_only=True)
+    # The weight-loading bar would break the evaluation's progress bar; restore the user's choice.
+    was_enabled = hf_logging.is_progress_bar_enabled()
+    hf_logging.disable_progress_bar()
+    try:
+        return SentenceTransformer(path, device=device, local_files_only=True)
+    finally:
+        if was_enabled:
+            hf_logging.enable_progress_bar()
 
 
 def path_object_names(neighbor: NeighborContext, limit: int) -> list[str]:
