@@ -57,7 +57,7 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
 
     cpu = _pin_one_core() if pin else None
     spec = houses or "generated:10:0"
-    candidates = load_houses(spec)
+    candidates = load_houses(spec, settings.generator)
     # The first house that lacks some goal category (see below), else the first house.
     house = next((h for h in candidates if any(not h.objects_of_type(*t) for t in GOAL_CATEGORIES.values())),
                  candidates[0])

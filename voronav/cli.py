@@ -25,7 +25,7 @@ def _cmd_episodes(args: argparse.Namespace) -> int:
     from voronav.sim.sources import load_houses
 
     settings = load_settings(args.config, args.set)
-    houses = load_houses(args.houses)
+    houses = load_houses(args.houses, settings.generator)
     dataset = sample_episodes(houses, args.per_house, args.seed, settings.episodes)
     save_episodes(dataset, args.out)
     print(f"wrote {len(dataset.episodes)} episodes from {len(houses)} houses to {args.out}")

@@ -36,6 +36,10 @@ def test_agent_facing_its_target_succeeds_in_a_few_steps(agent_name):
     assert info["success"], info
     assert info["steps"] <= 15
     assert agent.stats().target_detected
+    # It stops within the configured stop distance of the bed's box, not farther.
+    end = agent.memory.last_pose
+    gap = math.hypot(max(abs(end.x - 3.0) - 1.0, 0.0), max(abs(end.z - 4.0) - 0.8, 0.0))
+    assert gap <= load_settings(None, SMALL).agent.navigator.stop_distance_m + 0.05
 
 
 def test_agent_boxed_in_by_furniture_ends_without_crash_or_endless_loop():

@@ -83,8 +83,13 @@ def episode_digest(episode: Episode) -> str:
 
 
 def run_id(agent: str, settings: Settings, seed: int) -> str:
-    """12 hex digits identifying a run: agent name, every setting and the seed."""
-    blob = json.dumps({"agent": agent, "seed": int(seed), "settings": to_dict(settings)}, sort_keys=True, default=str)
+    """12 hex digits identifying a run: agent name, every setting that can change results, and
+    the seed. Output-only settings (frame recording for videos, the LLM cache's location) are
+    left out, so adding ``--save-video`` or moving the cache still resumes the same run."""
+    fields = to_dict(settings)
+    fields["agent"]["navigator"].pop("record_frames", None)
+    fields["reasoning"].pop("cache_path", None)
+    blob = json.dumps({"agent": agent, "seed": int(seed), "settings": fields}, sort_keys=True, default=str)
     return _digest(blob).hex()[:12]
 
 
@@ -203,8 +208,9 @@ def run_episode(
     seen_step = -1
     error, tb = "", ""
     try:
-        obs, info = env.reset(options={"episode": episode})
+        # The agent first, so an env that fails to reset cannot leave the last episode's stats behind.
         agent.reset(episode.object_category, episode_seed(seed, episode.scene_id, episode.episode_id))
+        obs, info = env.reset(options={"episode": episode})
         terminated = truncated = False
         while True:
             if seen_step < 0 and target_visible(obs["instance"], obs["depth"], goal_ids, config):

@@ -195,8 +195,10 @@ class Navigator:
                 m.subgoal = self._choose(pose)
                 if m.subgoal is None:
                     break
+            # The target mask already holds the stop band: reaching it means reaching its cells.
+            reach = 0.0 if m.subgoal.kind == "target" else None
             step = self.policy.act(m.map.obstacle_mask(), m.map.trail_mask(), m.subgoal.mask, self._rcf(pose), pose.yaw,
-                                   window=m.map.explored_bbox())
+                                   window=m.map.explored_bbox(), reach_m=reach)
             if step.status == "moving":
                 return step.action
             finished, m.subgoal = m.subgoal, None
@@ -212,21 +214,27 @@ class Navigator:
             elif finished.kind == "target":
                 m.target_failures += 1
                 if m.target_failures >= self.config.max_target_attempts:
-                    m.ignored_target |= m.map.category_mask(m.target)
+                    m.ignored_target |= self._nearest_target_region(pose)
+                    m.target_failures = 0
             else:
                 m.failed |= finished.mask
         return None
 
-    def _looked_around_near(self, pose: Pose) -> bool:
+    def _looked_around_near(self, pose: Pose, last_only: bool = False) -> bool:
         """Whether the agent already turned a full circle within ``revisit_radius_m`` of here
-        (another turn there would see nothing new, so Algorithm 1's LookAround is skipped)."""
+        (another turn there would see nothing new, so Algorithm 1's LookAround is skipped);
+        ``last_only``: whether its latest look-around was here."""
         m, (row, col) = self.memory, self._rc(pose)
         radius = self.config.revisit_radius_m / m.map.grid.cell_m
-        return any(math.hypot(r - row, c - col) <= radius for r, c in m.lookarounds)
+        spots = m.lookarounds[-1:] if last_only else m.lookarounds
+        return any(math.hypot(r - row, c - col) <= radius for r, c in spots)
 
     def _choose(self, pose: Pose) -> Subgoal | None:
         m = self.memory
-        ctx = SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, m.panorama,
+        # Farsight views must face out from where the agent is now: only the last look-around's,
+        # and only when it was taken here.
+        panorama = m.panorama if self._looked_around_near(pose, last_only=True) else []
+        ctx = SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, panorama,
                                m.lookarounds, m.stats)
         subgoal = self.selector.choose(ctx)
         if subgoal is not None:
@@ -244,6 +252,19 @@ class Navigator:
         mask = np.zeros_like(cells)
         mask[window] = near
         return Subgoal(mask, "target")
+
+    def _nearest_target_region(self, pose: Pose) -> np.ndarray:
+        """(H, W) bool: the connected region of target cells nearest the agent, the one a failed
+        approach was heading for (other sightings of the category stay goals)."""
+        m = self.memory
+        cells = m.map.category_mask(m.target) & ~m.ignored_target
+        labels, n = ndimage.label(cells, structure=np.ones((3, 3), bool))
+        if n == 0:
+            return cells
+        rows, cols = np.nonzero(labels)
+        row, col = self._rc(pose)
+        nearest = labels[rows, cols][np.argmin((rows - row) ** 2 + (cols - col) ** 2)]
+        return labels == nearest
 
     def _record_target_location(self) -> None:
         m = self.memory

@@ -203,7 +203,7 @@ class VoronoiSelector:
         # A node counts as covered by the trajectory when the trail passed within the goal
         # radius (arrival is judged with that radius, so the node cell itself may stay unpainted).
         radius = self.config.goal_radius_m / cell
-        visited = m.visited_mask()
+        visited = m.trail_mask()
         exhausted = self._exhausted(rvg, ctx.lookarounds, 2 * radius)
         open_paths = {n: [p for p in rvg.paths_via(n) if p.target not in exhausted] for n in neighbors}
         if not any(open_paths.values()):

@@ -110,7 +110,7 @@ def write_house_pictures(houses_spec: str, out_dir: Path, settings, episodes: st
     from voronav.sim.episodes import GoalDistanceCache, load_episodes, sample_house_episodes
     from voronav.sim.sources import load_houses
 
-    houses = load_houses(houses_spec)[:limit]
+    houses = load_houses(houses_spec, settings.generator)[:limit]
     dataset = load_episodes(episodes, houses) if episodes else None
     cache = GoalDistanceCache(settings.episodes)
     out_dir.mkdir(parents=True, exist_ok=True)
