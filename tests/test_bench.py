@@ -2,9 +2,12 @@ from voronav.bench import run_bench
 from voronav.settings import load_settings
 
 
-def test_bench_reports_every_stage():
+def test_bench_reports_every_stage_and_whole_episodes():
     settings = load_settings(None, ["env.camera.width=64", "env.camera.height=48"])
-    result = run_bench(settings, houses="generated:3:0", repeats=2, max_steps=20, pin=False)
-    for key in ("render_ms", "render_small_ms", "map_ms", "map_full_ms", "rvg_ms", "fmm_ms", "step_ms"):
+    result = run_bench(settings, houses="generated:3:0", repeats=2, max_steps=20, pin=False,
+                       episode_houses="generated:3:0", episode_steps=15)
+    for key in ("render_ms", "render_map_ms", "render_small_ms", "map_ms", "map_full_ms", "rvg_ms", "fmm_ms",
+                "step_ms", "episode_s", "episode_full_s"):
         assert result[key] > 0, key
-    assert result["frame"] == "64x48" and result["episode_steps"] >= 1
+    assert result["frame"] == "64x48" and result["stage_steps"] >= 1
+    assert result["episode_identical"] and 1 <= result["episode_steps"] <= 15

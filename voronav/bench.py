@@ -1,16 +1,25 @@
 """``voronav bench``: median milliseconds per pipeline stage on one core, measured on a real
-episode of the built-in simulator (DESIGN.md section 3).
+episode of the built-in simulator, and whole episodes in seconds (DESIGN.md section 3).
 
 The Voronoi agent runs one episode in a house (a generated one by default). Along the way
 every render and every agent step is timed; afterwards, on the map it built, one map update
 (the recorded frames replayed), one RVG extraction and one local-policy step are timed
 again in isolation. Stage keys:
 
-``render_ms`` one 640x480 frame (RGB + depth + labels), ``render_small_ms`` one 160x120
-frame, ``map_ms`` one map update from the configured frame (downscaled for mapping as
-configured), ``map_full_ms`` the same at full resolution, ``rvg_ms`` one RVG extraction on
-the mapped house, ``fmm_ms`` one local-policy step, ``step_ms`` one full agent step (map
-update, RVG when a decision is due, decision, FMM; no rendering, no LLM).
+``render_ms`` one 640x480 frame (RGB + depth + labels), ``render_map_ms`` the same frame
+cast only at the pixels the map reads (what an episode casts per step), ``render_small_ms``
+one 160x120 frame, ``map_ms`` one map update from the configured frame (downscaled for
+mapping as configured), ``map_full_ms`` the same at full resolution, ``rvg_ms`` one RVG
+extraction on the mapped house, ``fmm_ms`` one local-policy step, ``step_ms`` one full
+agent step (map update, RVG when a decision is due, decision, FMM; no rendering, no LLM).
+
+Then whole episodes, as ``voronav eval`` runs them (:func:`voronav.eval.runner.run_episode`,
+the env built once beforehand): ``episode_s`` the seconds of one exploring episode of
+``episode_steps`` steps (500) in the first house of ``episode_houses`` (HM3D-scale
+generated houses) lacking a goal category, that category as the target, so the agent
+explores to the step limit; median of three runs. ``episode_full_s`` the same episode with
+``env.full_frames`` (every pixel of every frame cast, RGB included), run once between them;
+``episode_identical`` whether the two gave the same record.
 """
 
 from __future__ import annotations
@@ -43,33 +52,60 @@ def _pin_one_core() -> int | None:
     return cpu
 
 
-def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps: int = 150, pin: bool = True) -> dict:
-    """Run the benchmark; returns the JSON-able result (stage medians plus machine and settings).
-    ``pin`` pins the whole process to one CPU first (what ``voronav bench`` does)."""
-    from voronav.geometry.pose import Pose
-    from voronav.graph.rvg import extract_rvg
-    from voronav.planning.agents import make_agent
+def _exploring_episode(spec: str, settings):
+    """(house, episode, goal cache): the first house of ``spec`` lacking some goal category
+    (else the first house), and an episode there looking for that category, so the agent
+    explores to the step limit and every stage is timed on a well-explored house."""
     from voronav.sim.categories import GOAL_CATEGORIES
-    from voronav.sim.env import ObjectNavEnv
     from voronav.sim.episodes import GoalDistanceCache, sample_house_episodes
-    from voronav.sim.renderer import Renderer
     from voronav.sim.sources import load_houses
 
-    cpu = _pin_one_core() if pin else None
-    spec = houses or "generated:10:0"
     candidates = load_houses(spec, settings.generator)
-    # The first house that lacks some goal category (see below), else the first house.
     house = next((h for h in candidates if any(not h.objects_of_type(*t) for t in GOAL_CATEGORIES.values())),
                  candidates[0])
-    env_cfg = dataclasses.replace(settings.env, max_steps=max_steps)
     cache = GoalDistanceCache(settings.episodes)
     episodes, _ = sample_house_episodes(house, 1, 0, cache)
     if not episodes:
         raise ValueError(f"bench: house {house.id!r} of {spec!r} has no reachable goal category; pick another house")
-    # Look for a category the house does not have, so the agent explores for all max_steps and
-    # the map, the RVG and the local policy are timed on a well-explored house.
     absent = [c for c, types in GOAL_CATEGORIES.items() if not house.objects_of_type(*types)]
     episode = dataclasses.replace(episodes[0], object_category=absent[0]) if absent else episodes[0]
+    return house, episode, cache
+
+
+def _episode_seconds(settings, house, episode, cache) -> tuple[float, dict]:
+    """Wall seconds and record of one Voronoi-agent episode run as ``voronav eval`` runs it;
+    building the env (per house, not per episode) is not timed."""
+    from voronav.eval.runner import agent_pixels, run_episode
+    from voronav.planning.agents import make_agent
+    from voronav.sim.env import ObjectNavEnv
+
+    env = ObjectNavEnv(house, settings.env, goal_cache=cache, pixels=agent_pixels(settings))
+    agent = make_agent("voronoi", settings)
+    t0 = time.perf_counter()
+    record = run_episode(env, agent, episode, agent_name="voronoi", run="bench", seed=0, config=settings.eval)
+    seconds = time.perf_counter() - t0
+    if record["error"]:
+        raise RuntimeError(f"bench: the episode in house {house.id!r} failed: {record['error']}")
+    return seconds, record
+
+
+def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps: int = 150, pin: bool = True,
+              episode_houses: str = "generated-large:3:0", episode_steps: int = 500) -> dict:
+    """Run the benchmark; returns the JSON-able result (stage medians, episode seconds, machine
+    and settings). ``max_steps``: the length of the episode the stages are timed on;
+    ``episode_houses``, ``episode_steps``: where and how long the timed episodes are. ``pin``
+    pins the whole process to one CPU first (what ``voronav bench`` does)."""
+    from voronav.eval.runner import agent_pixels
+    from voronav.geometry.pose import Pose
+    from voronav.graph.rvg import extract_rvg
+    from voronav.planning.agents import make_agent
+    from voronav.sim.env import ObjectNavEnv
+    from voronav.sim.renderer import PixelGrid, Renderer
+
+    cpu = _pin_one_core() if pin else None
+    spec = houses or "generated:10:0"
+    house, episode, cache = _exploring_episode(spec, settings)
+    env_cfg = dataclasses.replace(settings.env, max_steps=max_steps)
     env = ObjectNavEnv(house, env_cfg, goal_cache=cache)
     agent = make_agent("voronoi", settings)
 
@@ -92,6 +128,12 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
 
     def render_full():
         env.renderer.render(poses[next(frames) % len(poses)])
+
+    (map_pixels,) = agent_pixels(settings) or (PixelGrid(),)  # every pixel while frames are recorded
+    map_rays = env.renderer.rays(map_pixels.index(env_cfg.camera.height, env_cfg.camera.width))
+
+    def render_map():
+        env.renderer.render(poses[next(frames) % len(poses)], map_rays)
 
     def render_small():
         small_renderer.render(poses[next(frames) % len(poses)])
@@ -128,6 +170,7 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
 
     result = {
         "render_ms": round(_median_ms(render_full, repeats), 3),
+        "render_map_ms": round(_median_ms(render_map, repeats), 3),
         "render_small_ms": round(_median_ms(render_small, repeats), 3),
         "map_ms": round(_median_ms(map_update(semantic_map), repeats), 3),
         "map_full_ms": round(_median_ms(map_update(full_map), repeats), 3),
@@ -135,7 +178,7 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
         "fmm_ms": round(_median_ms(fmm_step, repeats), 3),
         "step_ms": round(statistics.median(step_times), 3),
         "step_p90_ms": round(float(np.percentile(step_times, 90)), 3),
-        "episode_steps": len(step_times),
+        "stage_steps": len(step_times),
         "house": house.id,
         "house_triangles": env.mesh.num_triangles,
         "explored_m2": round(semantic_map.explored_area_m2(), 1),
@@ -149,4 +192,29 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
         "python": platform.python_version(),
         "cores_available": os.cpu_count(),
     }
+    # Whole episodes last, after the stage episode has compiled and warmed everything up.
+    result.update(_episodes(settings, episode_houses, episode_steps))
     return result
+
+
+def _episodes(settings, spec: str, steps: int) -> dict:
+    """``episode_s`` (median of three), ``episode_full_s`` (one, between them) and what they ran."""
+    house, episode, cache = _exploring_episode(spec, settings)
+    lazy = dataclasses.replace(settings, env=dataclasses.replace(settings.env, max_steps=steps, full_frames=False))
+    full = dataclasses.replace(lazy, env=dataclasses.replace(lazy.env, full_frames=True))
+    runs = [_episode_seconds(s, house, episode, cache) for s in (lazy, full, lazy, lazy)]
+    lazy_runs = [runs[0], runs[2], runs[3]]
+    same = all(_outcome(r) == _outcome(runs[0][1]) for _, r in runs)
+    return {
+        "episode_s": round(statistics.median(t for t, _ in lazy_runs), 3),
+        "episode_full_s": round(runs[1][0], 3),
+        "episode_identical": same,
+        "episode_steps": runs[0][1]["steps"],
+        "episode_house": house.id,
+        "episode_explored_m2": round(runs[0][1]["explored_area_m2"], 1),
+    }
+
+
+def _outcome(record: dict) -> dict:
+    """What must not depend on how frames are cast: the record without its timing."""
+    return {k: v for k, v in record.items() if k != "wall_time_s"}

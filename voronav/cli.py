@@ -11,6 +11,25 @@ import warnings
 from pathlib import Path
 
 
+# Exit status of every command (the README's "Exit status"); eval uses them all.
+EXIT_OK = 0
+EXIT_FAILED_EPISODES = 1  # eval: some or all episodes ended with an error (recorded)
+EXIT_INPUT = 2  # bad input: settings, files, agent, no episodes
+EXIT_STOPPED = 3  # eval stopped early: LLM endpoint unusable, worker processes lost
+EXIT_LOCKED = 4  # eval: another run is writing the results file
+EXIT_INTERRUPTED = 130  # Ctrl-C
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
 def _parse_rc(text: str) -> tuple[int, int]:
     try:
         row, col = (int(v) for v in text.split(","))
@@ -29,6 +48,16 @@ def _cmd_episodes(args: argparse.Namespace) -> int:
     dataset = sample_episodes(houses, args.per_house, args.seed, settings.episodes)
     save_episodes(dataset, args.out)
     print(f"wrote {len(dataset.episodes)} episodes from {len(houses)} houses to {args.out}")
+    return 0
+
+
+def _cmd_houses(args: argparse.Namespace) -> int:
+    from voronav.settings import load_settings
+    from voronav.sim.procthor_export import export_houses
+
+    settings = load_settings(args.config, args.set)
+    summary = export_houses(args.houses, args.out, settings.generator)
+    print(summary.line() + (f"; wrote {args.out}" if args.out else ""))
     return 0
 
 
@@ -85,8 +114,18 @@ def _brief_warnings(command: str):
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    from voronav.eval.benchmarks import select_benchmark
+    from voronav.errors import FatalError
     from voronav.eval.parallel import WorkerError
-    from voronav.eval.runner import EpisodeRunner, default_agent, evaluate, load_benchmark
+    from voronav.eval.results import ResultsFileLocked
+    from voronav.eval.runner import (
+        DEFAULT_PER_HOUSE,
+        EpisodeRunner,
+        default_agent,
+        episode_set_digest,
+        evaluate,
+        load_benchmark,
+    )
     from voronav.settings import load_settings
 
     overrides = list(args.set)
@@ -95,9 +134,21 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             overrides.append(f"reasoning.{field}={json.dumps(flag)}")
     if args.save_video:
         overrides.append("agent.navigator.record_frames=true")
-    settings = load_settings(args.config, overrides)
-    houses, episodes = load_benchmark(settings, args.houses, args.episodes, per_house=args.per_house,
-                                      episode_seed=args.episode_seed, limit=args.limit)
+    bench = select_benchmark(args.benchmark, houses=args.houses, episodes=args.episodes,
+                             per_house=args.per_house, episode_seed=args.episode_seed)
+    # The benchmark's settings go over --config, the command's own --set over them.
+    settings = load_settings(args.config, [*(bench.overrides if bench else ()), *overrides])
+    # All episodes, then the first --limit: the run id covers the whole set, so growing the
+    # limit later resumes the same run.
+    if bench is not None:
+        houses, episodes = load_benchmark(settings, bench.houses, per_house=bench.per_house,
+                                          episode_seed=bench.episode_seed)
+    else:
+        per_house = DEFAULT_PER_HOUSE if args.per_house is None else args.per_house
+        houses, episodes = load_benchmark(settings, args.houses, args.episodes, per_house=per_house,
+                                          episode_seed=args.episode_seed or 0)
+    episode_set = episode_set_digest(episodes)
+    episodes = episodes[: args.limit]
     agent = args.agent or default_agent()
     out = args.out or f"results/{agent.replace(':', '.')}.jsonl"
     on_episode = None
@@ -105,32 +156,93 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         from voronav.viz.episode_plot import EpisodeVisualizer
 
         on_episode = EpisodeVisualizer(args.save_viz, settings.agent.rvg, video=args.save_video)
-    runner = EpisodeRunner(agent, settings, args.seed, on_episode=on_episode)
+    runner = EpisodeRunner(agent, settings, args.seed, on_episode=on_episode, benchmark=bench.id if bench else "",
+                           episode_set=episode_set)
     try:
-        with _brief_warnings("eval"):
-            summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
-                               retry_errors=args.retry_errors, progress=not args.quiet)
+        summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
+                           retry_errors=args.retry_errors, progress=not args.quiet, wait=args.wait)
     except KeyboardInterrupt:
         print(f"voronav eval: interrupted; the finished episodes are in {out}, run the same command to resume",
               file=sys.stderr)
-        return 130
-    except WorkerError as exc:
+        return EXIT_INTERRUPTED
+    except (FatalError, WorkerError) as exc:
+        print(f"voronav eval: error: {exc}; the finished episodes are in {out}: fix that and run the same command "
+              "to resume", file=sys.stderr)
+        return EXIT_STOPPED
+    except ResultsFileLocked as exc:
         print(f"voronav eval: error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_LOCKED
     print(f"{summary.total} episodes (run {summary.run}): {summary.completed} run now, {summary.skipped} already in "
           f"{summary.out}, {summary.errors} errors; Success {100 * summary.success:.1f}, SPL {100 * summary.spl:.1f}")
-    return 0
+    return _eval_status(summary)
+
+
+def _eval_status(summary) -> int:
+    """Exit status of a finished evaluation (see the README's "Exit status"), with the reason
+    on stderr when it is not 0."""
+    if summary.total == 0:
+        print("voronav eval: error: no episodes to run (--limit 0?)", file=sys.stderr)
+        return EXIT_INPUT
+    if summary.failed:
+        what = "every episode" if summary.failed == summary.total else f"{summary.failed} of {summary.total} episodes"
+        print(f"voronav eval: error: {what} ended with an error (first: {summary.first_error}); their records in "
+              f"{summary.out} say why ('error'); --retry-errors runs them again", file=sys.stderr)
+        return EXIT_FAILED_EPISODES
+    return EXIT_OK
+
+
+def _bootstrap_options(args: argparse.Namespace) -> dict:
+    """--resamples / --seed as keyword arguments, only those given (the rest keep the library's defaults)."""
+    return {k: v for k, v in (("n_resamples", args.resamples), ("seed", args.seed)) if v is not None}
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from voronav.eval.report import load_results, markdown_report, summarize, write_csv
+    from voronav.eval.report import (
+        json_rows,
+        load_results,
+        markdown_report,
+        summarize,
+        write_csv,
+    )
 
     with _brief_warnings("report"):
-        summaries = summarize(load_results(args.results))
-    print(markdown_report(summaries), end="")
+        records = load_results(args.results)
+        summaries = summarize(records, **_bootstrap_options(args))
+    if args.json:
+        for row in json_rows(summaries):
+            print(json.dumps(row))
+    else:
+        print(markdown_report(summaries), end="")
+    # With --json, stdout holds only the JSON lines.
+    notes = sys.stderr if args.json else sys.stdout
     if args.csv:
         write_csv(summaries, args.csv)
-        print(f"\nwrote {args.csv}")
+        print(f"\nwrote {args.csv}", file=notes)
+    if args.plot:
+        from voronav.viz.report_plot import save_report_plot
+
+        save_report_plot(args.plot, summaries, records)
+        print(f"\nwrote {args.plot}", file=notes)
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from voronav.eval.report import (
+        compare,
+        compare_json,
+        compare_text,
+        load_results,
+        select_run,
+    )
+
+    with _brief_warnings("compare"):
+        a = select_run(load_results([args.a]), args.a, args.run_a, "--run-a")
+        b = select_run(load_results([args.b]), args.b, args.run_b, "--run-b")
+    result = compare(a, b, path_a=args.a, path_b=args.b, **_bootstrap_options(args))
+    if args.json:
+        print(json.dumps(compare_json(result)))
+    else:
+        print(compare_text(result), end="")
     return 0
 
 
@@ -141,7 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     def with_config(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
         p.add_argument("--config", help="YAML settings file (see `voronav config`)")
         p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                       help="override one setting, e.g. --set camera.width=160 (repeatable)")
+                       help="override one setting, e.g. --set env.camera.width=160 (repeatable)")
         return p
 
     p = with_config(sub.add_parser("episodes", help="sample ObjectNav episodes (Habitat layout) from houses"))
@@ -150,6 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="output EPISODES.json.gz")
     p.set_defaults(func=_cmd_episodes)
+
+    p = with_config(sub.add_parser("houses", help="write any house source as ProcTHOR house JSON, one house per line"))
+    p.add_argument("houses", help="house .json, directory, split .jsonl.gz, generated:N[:SEED] or generated-large:N[:SEED]")
+    p.add_argument("--out", default=None, help="output HOUSES.jsonl.gz (default: only print the summary)")
+    p.set_defaults(func=_cmd_houses)
 
     p = with_config(sub.add_parser("show", help="top-down picture of houses and the first RGB/depth/semantic frames"))
     p.add_argument("houses", help="house .json, directory, split .jsonl.gz, or generated:N[:SEED]")
@@ -174,20 +291,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
 
     p = with_config(sub.add_parser("eval", help="run an agent on ObjectNav episodes, append results to RESULTS.jsonl"))
+    p.add_argument("--benchmark", default=None, metavar="NAME",
+                   help="a named benchmark tier: small (the default without --houses/--episodes) or large; "
+                        "it fixes houses, episodes and their settings (see voronav/eval/benchmarks.py)")
     p.add_argument("--houses", default=None,
-                   help="house .json, directory, split .jsonl.gz, or generated:N[:SEED] (default: the embedded "
-                        "benchmark, generated:10:0)")
+                   help="house .json, directory, split .jsonl.gz, generated:N[:SEED] or generated-large:N[:SEED] "
+                        "(default: the small benchmark, generated:10:0)")
     p.add_argument("--episodes", default=None, help="EPISODES.json.gz to run (default: sample --per-house per house)")
-    p.add_argument("--per-house", type=int, default=2, help="episodes sampled per house without --episodes")
-    p.add_argument("--episode-seed", type=int, default=0, help="seed of the episode sampling without --episodes")
+    p.add_argument("--per-house", type=int, default=None, help="episodes sampled per house without --episodes (default 2)")
+    p.add_argument("--episode-seed", type=int, default=None,
+                   help="seed of the episode sampling without --episodes (default 0)")
     p.add_argument("--agent", default=None,
                    help="agent name (default voronav), or MODULE:ATTR of a factory settings -> Agent")
-    p.add_argument("--limit", type=int, default=None, help="run only the first N episodes")
+    p.add_argument("--limit", type=_non_negative, default=None, help="run only the first N episodes")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (default 1), or Ray actors with --ray (default: one per cluster CPU)")
     p.add_argument("--seed", type=int, default=0, help="run seed; each episode's agent seed derives from it")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="run on Ray: 'local' or a cluster address")
     p.add_argument("--retry-errors", action="store_true", help="run again episodes whose result is an error")
+    p.add_argument("--wait", action="store_true",
+                   help="when another run writes --out, wait for it to finish instead of exiting (status 4)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", default=None, help="RESULTS.jsonl to append to (default: results/<agent>.jsonl)")
     p.add_argument("--llm", default=None, metavar="BACKEND",
@@ -199,10 +322,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-video", action="store_true", help="with --save-viz: also an MP4 of the RGB frames")
     p.set_defaults(func=_cmd_eval)
 
-    p = sub.add_parser("report", help="Markdown tables (Success, SPL, SCA, SEA, DTG, failures) of results files")
+    def with_bootstrap(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+        # Defaults stay None (see _bootstrap_options): voronav.eval.stats holds them, and
+        # importing it here would load scipy.stats (0.6 s) for every command.
+        p.add_argument("--resamples", type=int, default=None, help="bootstrap resamples per interval (default 9999)")
+        p.add_argument("--seed", type=int, default=None,
+                       help="seed of the bootstrap; same seed, same intervals (default 0)")
+        return p
+
+    p = with_bootstrap(sub.add_parser(  # argparse %-formats help: "%%" is a percent sign
+        "report", help="Markdown tables (Success, SPL, SCA, SEA, DTG with 95 %% intervals, steps, failures)"))
     p.add_argument("results", nargs="+", help="RESULTS.jsonl files")
     p.add_argument("--csv", default=None, help="also write the numbers to this CSV file")
+    p.add_argument("--json", action="store_true", help="print one JSON object per row instead of the tables")
+    p.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="also draw Success and SPL with intervals, and against start distance, to this PNG")
     p.set_defaults(func=_cmd_report)
+
+    p = with_bootstrap(sub.add_parser(
+        "compare", help="paired comparison B - A of two runs on the episodes both hold, with 95 %% intervals"))
+    p.add_argument("a", help="RESULTS.jsonl of run A")
+    p.add_argument("b", help="RESULTS.jsonl of run B")
+    p.add_argument("--run-a", default=None, metavar="RUN", help="the run of A to take when A holds several")
+    p.add_argument("--run-b", default=None, metavar="RUN", help="the run of B to take when B holds several")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_compare)
 
     p = with_config(sub.add_parser("config", help="print the effective settings as YAML"))
     p.set_defaults(func=_cmd_config)
@@ -224,12 +368,14 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        # Warnings of any step (e.g. a house's skipped assets while loading) print as one line each.
+        with _brief_warnings(args.command):
+            return args.func(args)
     except (ConfigError, FileNotFoundError, ValueError, KeyError) as exc:
         # Input errors are the user's to fix: one clear line, no traceback.
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"voronav {args.command}: error: {message}", file=sys.stderr)
-        return 2
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":

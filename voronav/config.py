@@ -3,11 +3,18 @@
 
 Every stage of the pipeline owns a small config dataclass next to its code; this module
 only knows how to serialise, load and override any of them.
+
+Values are taken as their field's exact type, never converted with loss: an ``int`` field
+takes only integers (``1.5`` is an error, not 1), a ``float`` field only finite numbers, a
+``str`` field only strings (an unquoted ``0123`` is the number 83 to YAML, so it is refused
+rather than written as "83"). A class's own checks (``__post_init__``) raise ValueError;
+:func:`from_dict` reports them as ConfigError naming the section.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from pathlib import Path
@@ -83,25 +90,26 @@ def _coerce(value: Any, annotation: Any, where: str) -> Any:
             return value.lower() in ("true", "1", "yes")
         raise ConfigError(f"{where}: expected true/false, got {value!r}")
     if annotation is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        try:
-            return float(value)
-        except ValueError:
-            raise ConfigError(f"{where}: expected a number, got {value!r}") from None
+        # A string is read too: YAML 1.1 (PyYAML) takes "1e-3", without a dot, for a string.
+        number = None
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            number = float(value)
+        elif isinstance(value, str):
+            try:
+                number = float(value)
+            except ValueError:
+                pass
+        if number is None or not math.isfinite(number):
+            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        return number
     if annotation is int:
-        if isinstance(value, bool):
+        if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        if isinstance(value, float) and value.is_integer():
-            return int(value)
-        try:
-            return int(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}") from None
+        return value
     if annotation is str:
-        if not isinstance(value, (str, int, float)) or isinstance(value, bool):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
-        return str(value)
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r} (quote it to mean text)")
+        return value
     return value
 
 
@@ -115,7 +123,12 @@ def from_dict(cls: type[T], data: dict, where: str = "") -> T:
             f"{where or cls.__name__}: unknown field(s) {sorted(unknown)}; expected some of {sorted(names)}"
         )
     kwargs = {k: _coerce(v, hints[k], f"{where}.{k}" if where else k) for k, v in data.items()}
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:  # the class's own checks
+        raise ConfigError(f"{where}: {exc}" if where else str(exc)) from None
 
 
 def save_yaml(cfg: Any, path: str | Path) -> None:
@@ -141,12 +154,12 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
 def apply_overrides(cfg: T, overrides: list[str]) -> T:
     """Return a copy of ``cfg`` with ``dotted.name=value`` overrides applied (values parsed as YAML).
 
-    >>> apply_overrides(cfg, ["map.cell_size_m=0.1", "camera.width=160"])  # doctest: +SKIP
+    >>> apply_overrides(settings, ["agent.map.cell_m=0.1", "env.camera.width=160"])  # doctest: +SKIP
     """
     data = to_dict(cfg)
     for item in overrides:
         if "=" not in item:
-            raise ConfigError(f"override {item!r}: expected NAME=VALUE, e.g. map.cell_size_m=0.05")
+            raise ConfigError(f"override {item!r}: expected NAME=VALUE, e.g. env.camera.width=160")
         name, raw = item.split("=", 1)
         keys = name.strip().split(".")
         node = data

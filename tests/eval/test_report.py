@@ -1,13 +1,29 @@
-"""Report tables against hand-computed means, and clear errors on bad results files."""
+"""Report tables against hand-computed means, their intervals and newer columns, and clear errors on bad
+results files."""
 
 import csv
 import json
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from voronav import cli
-from voronav.eval.report import load_results, markdown_report, summarize, write_csv
-from voronav.eval.results import ResultsFileError, ResultsWriter, TruncatedResultsWarning, read_results
+from voronav.eval.report import (
+    STEP_PHASES,
+    MixedRunsWarning,
+    json_rows,
+    load_results,
+    markdown_report,
+    summarize,
+    write_csv,
+)
+from voronav.eval.results import (
+    ResultsFileError,
+    ResultsWriter,
+    TruncatedResultsWarning,
+    read_results,
+)
 
 
 def record(i, **kw):
@@ -53,9 +69,13 @@ def test_summary_matches_hand_computed_means():
 
 
 def test_markdown_tables_show_percent_with_one_decimal():
-    text = markdown_report(summarize(RECORDS))
-    assert "| a | r1 | 4 | 50.0 | 35.0 | 47.5 | 10.0 | 0.68 | 55.0 |" in text
-    assert "| b | r2 | 1 | 100.0 | 50.0 | 50.0 | 50.0 | 0.10 | 7.0 |" in text
+    summaries = summarize(RECORDS, n_resamples=500)
+    text = markdown_report(summaries)
+    lo, hi = (f"{100 * x:.1f}" for x in summaries[0].intervals["success"])
+    assert f"| a | r1 | 4 | 50.0 [{lo}, {hi}] | 35.0 [" in text
+    assert "| b | r2 | 1 | 100.0 [100.0, 100.0] | 50.0 [50.0, 50.0] | 50.0 [50.0, 50.0] | 50.0 [50.0, 50.0] | " \
+           "0.10 [0.10, 0.10] | 7.0 |" in text  # one episode: nothing to resample
+    assert "Benchmark" not in text and "Where the steps go" not in text and "fallbacks" not in text  # old records
     assert "| a | r1 | 50.0 (2) | 50.0 (2) |" in text
     assert "| b | r2 | - | 100.0 (1) |" in text
     assert "| a | r1 | 50.0 | 25.0 | 25.0 | 0.0 | 0.0 |" in text
@@ -124,7 +144,7 @@ def test_cli_report(tmp_path, capsys):
     path = write(tmp_path / "r.jsonl", RECORDS)
     assert cli.main(["report", str(path), "--csv", str(tmp_path / "t.csv")]) == 0
     out = capsys.readouterr().out
-    assert "## Results" in out and "| a | r1 | 4 | 50.0 |" in out and (tmp_path / "t.csv").exists()
+    assert "## Results" in out and "| a | r1 | 4 | 50.0 [" in out and (tmp_path / "t.csv").exists()
     bad = tmp_path / "bad.jsonl"
     bad.write_text("{}\n")
     assert cli.main(["report", str(path), str(bad)]) == 2
@@ -132,3 +152,87 @@ def test_cli_report(tmp_path, capsys):
     assert "bad.jsonl: line 1: missing field" in err
     assert cli.main(["report", str(tmp_path / "none.jsonl")]) == 2
     assert "none.jsonl: no such results file" in capsys.readouterr().err
+
+
+def test_csv_carries_intervals_and_empty_cells_for_missing_fields(tmp_path):
+    summaries = summarize(RECORDS, n_resamples=500)
+    rows = list(csv.DictReader(write_csv(summaries, tmp_path / "t.csv").open()))
+    assert float(rows[0]["success_lo"]) == pytest.approx(summaries[0].intervals["success"][0])
+    assert float(rows[0]["dtg_m_lo"]) <= float(rows[0]["dtg_m"]) <= float(rows[0]["dtg_m_hi"])
+    assert rows[0]["benchmark"] == rows[0]["steps_travel"] == rows[0]["llm_fallbacks"] == ""
+    assert float(rows[1]["spl_lo"]) == float(rows[1]["spl_hi"]) == 0.5
+
+
+DOCS_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
+
+
+def test_json_means_are_plain_averages_and_intervals_contain_them(tmp_path, capsys):
+    paths = [write(tmp_path / "r.jsonl", RECORDS), *(DOCS_RESULTS / f"hard_{a}.jsonl" for a in ("voronav", "random"))]
+    assert cli.main(["report", *map(str, paths), "--json", "--resamples", "500"]) == 0
+    out = capsys.readouterr().out
+    rows = [json.loads(line) for line in out.splitlines()]  # nothing but JSON lines
+    records = load_results(paths)
+    assert [(r["agent"], r["run"], r["n"]) for r in rows] == \
+           [(s.agent, s.run, s.n) for s in summarize(records, n_resamples=10)]
+    for row in rows:
+        mine = [r for r in records if r["run"] == row["run"]]
+        for metric, scale in (("success", 100), ("spl", 100), ("sca", 100), ("sea", 100), ("dtg", 1)):
+            values = [r[metric] for r in mine if r[metric] is not None]
+            lo, hi = row[metric]["ci95"]
+            assert row[metric]["mean"] == pytest.approx(scale * np.mean(values))
+            assert lo <= row[metric]["mean"] <= hi
+        assert row["steps_breakdown"] is None and row["llm_fallbacks"] is None and row["benchmark"] is None
+    assert cli.main(["report", *map(str, paths), "--json", "--resamples", "500"]) == 0
+    assert capsys.readouterr().out == out  # seeded: the same intervals every time
+    assert cli.main(["report", *map(str, paths), "--json", "--resamples", "500", "--seed", "1"]) == 0
+    assert capsys.readouterr().out != out
+
+
+def with_new_fields(i, steps, phases, fallbacks, **kw):
+    return record(i, steps=steps, llm_fallbacks=fallbacks, benchmark="small",
+                  **{f"steps_{p}": n for p, n in zip(STEP_PHASES, phases)}, **kw)
+
+
+NEW = [  # phases add up to steps minus the final Stop
+    with_new_fields(0, 21, (8, 10, 2, 0), 0, agent="c", run="r3", success=1, spl=0.5, failure="", dtg=0.0),
+    with_new_fields(1, 41, (20, 12, 4, 4), 3, agent="c", run="r3"),
+]
+
+
+def test_step_breakdown_fallbacks_and_benchmark_when_records_carry_them():
+    old, new = summarize([*RECORDS, *NEW], n_resamples=200)[::2]
+    assert old.phase_steps is None and old.llm_fallbacks is None and old.benchmark is None
+    assert new.benchmark == "small"
+    assert new.phase_steps == {"lookaround": 14.0, "travel": 11.0, "approach": 3.0, "recovery": 2.0}
+    assert new.phase_shares["lookaround"] == pytest.approx(28 / 62)  # of all the row's steps
+    assert sum(new.phase_shares.values()) == pytest.approx(60 / 62)  # the final Stops aside
+    assert (new.llm_fallbacks, new.fallback_share) == (1.5, 0.5)
+    text = markdown_report(summarize([*RECORDS, *NEW], n_resamples=200))
+    assert "| Agent | Run | Benchmark | N |" in text
+    assert "| a | r1 | - | 4 |" in text and "| c | r3 | small | 2 |" in text
+    assert "| 1.50 | 50.0 |" in text  # LLM fallbacks: mean, percent of episodes with any
+    assert "## Where the steps go" in text
+    assert "| c | r3 | 31.0 | 14.0 (45.2) | 11.0 (35.5) | 3.0 (9.7) | 2.0 (6.5) |" in text
+    assert "| a | r1 | 55.0 | - | - | - | - |" in text
+    row = json_rows(summarize(NEW, n_resamples=200))[0]
+    assert row["steps_breakdown"]["travel"] == {"mean": 11.0, "share": pytest.approx(100 * 22 / 62)}
+    assert row["llm_fallbacks"] == {"mean": 1.5, "episodes": 50.0} and row["benchmark"] == "small"
+
+
+def test_a_row_with_the_fields_on_only_some_episodes_shows_none():
+    (s,) = summarize([NEW[0], with_new_fields(5, 9, (1, 2, 3, 2), 0, agent="c", run="r3"),
+                      record(6, agent="c", run="r3")], n_resamples=200)
+    assert s.phase_steps is None and s.llm_fallbacks is None and s.benchmark == "small"
+
+
+def test_several_runs_of_one_agent_warn_on_stderr(tmp_path, capsys):
+    path = write(tmp_path / "r.jsonl", [*RECORDS, record(7, run="r9")])
+    with pytest.warns(MixedRunsWarning, match=r"a: r1, r9"):
+        summarize(load_results([path]), n_resamples=100)
+    assert cli.main(["report", str(path), "--resamples", "100"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1
+    assert captured.err.startswith("voronav report: warning: rows come from different runs of the same agent "
+                                   "(a: r1, r9)")
+    assert "not comparable episode for episode" in captured.err
+    assert "| a | r9 | 1 |" in captured.out

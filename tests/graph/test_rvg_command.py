@@ -50,9 +50,11 @@ def test_picture_is_written(map_file, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_agent_outside_free_space_but_inside_map_gives_empty_result(map_file):
-    result = rvg_command(map_file, (0, 0), cell_m=0.1)
-    assert result["nodes"] == [] and result["agent_node"] is None and result["agent_rc"] is None
+def test_agent_far_from_free_space_is_an_error_not_an_empty_graph(map_file):
+    with pytest.raises(InputError, match=r"agent cell \(0, 0\) .* is unexplored \(0\).*agent_snap_m"):
+        rvg_command(map_file, (0, 0), cell_m=0.1)
+    # An unexplored cell next to the free space snaps onto it.
+    assert rvg_command(map_file, (2, 30), cell_m=0.1)["agent_rc"] == [5, 30]
 
 
 def save(tmp_path, array, name="bad.npy"):

@@ -9,10 +9,13 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from voronav.sim.actions import Action
+from voronav.geometry.masks import collision_patch
 from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig, PlanStatus
+from voronav.planning.recovery import RecoveryConfig
+from voronav.sim.actions import Action
 
 CFG = LocalPolicyConfig()
+RCFG = RecoveryConfig()
 FORWARD_M = 0.25
 TURN = math.radians(CFG.turn_deg)
 
@@ -53,8 +56,17 @@ class Sim:
         return r, c, yaw
 
 
+def mark(known: np.ndarray, pose) -> None:
+    """Collision marks in the known map, as SemanticMap.mark_collision puts them (0.10 x 0.36 m)."""
+    rows, cols = collision_patch(pose[0], pose[1], pose[2], CFG.agent_radius_m / CFG.cell_m, 0.10 / CFG.cell_m,
+                                 0.36 / CFG.cell_m)
+    inside = (rows >= 0) & (rows < known.shape[0]) & (cols >= 0) & (cols < known.shape[1])
+    known[rows[inside], cols[inside]] = True
+
+
 def run(policy, true_obstacle, known_obstacle, goal, pose, max_steps=200):
-    """Drive until the policy stops moving; returns (last PlanStep, steps taken, poses, collisions)."""
+    """Drive until the policy stops moving; returns (last PlanStep, steps taken, poses, collisions).
+    Collisions are marked in ``known_obstacle`` (in place)."""
     sim = Sim(true_obstacle)
     visited = np.zeros(known_obstacle.shape, bool)
     poses, collisions = [pose], 0
@@ -65,7 +77,9 @@ def run(policy, true_obstacle, known_obstacle, goal, pose, max_steps=200):
         if step.status != PlanStatus.MOVING:
             return step, t, poses, collisions
         new = sim.step(pose, step.action)
-        collisions += policy.observe_step(pose, new, step.action)
+        if policy.recovery.observe_step(pose[:2], new[:2], step.action):
+            collisions += 1
+            mark(known_obstacle, new)
         # the centre's trajectory line is visited
         for s in np.linspace(0.0, 1.0, 8):
             visited[math.floor(pose[0] + s * (new[0] - pose[0])), math.floor(pose[1] + s * (new[1] - pose[1]))] = True
@@ -182,28 +196,28 @@ def test_agent_boxed_in_by_unseen_obstacles_gets_stuck_in_bounded_steps():
     step, steps, _, collisions = run(policy, true, known, np.array([(70, 70)]), (40.5, 40.5, 0.0))
     assert step.status in (PlanStatus.STUCK, PlanStatus.UNREACHABLE)
     assert collisions >= 1
-    assert steps <= 2 * CFG.progress_steps
+    assert steps <= 2 * RCFG.progress_steps
 
 
-def test_failed_forward_step_marks_cells_ahead_and_next_plan_avoids_them():
+def test_failed_forward_step_is_a_collision_and_the_marked_patch_is_avoided():
     obs = room(80, 80)
     policy = LocalPolicy(shape=obs.shape)
     pose = (20.5, 40.5, 0.0)  # facing +row, the goal straight ahead
     goal = np.array([(60, 40)])
     first = policy.act(obs, np.zeros_like(obs), goal, pose[:2], pose[2])
     assert first.action == Action.MOVE_FORWARD
-    assert policy.observe_step(pose, (20.6, 40.5, 0.0), Action.MOVE_FORWARD)  # moved 5 mm
-    col = policy.state.collision
+    assert policy.recovery.observe_step(pose[:2], (20.6, 40.5), Action.MOVE_FORWARD)  # moved 5 mm
+    assert policy.recovery.state.consecutive_collisions == 1
+    marked = obs.copy()
+    mark(marked, (20.6, 40.5, 0.0))
     rim = CFG.agent_radius_m / CFG.cell_m
-    assert col[math.floor(20.6 + rim) + 1, 40]  # just ahead of the rim
-    assert not col[:21].any()  # nothing behind the agent
-    assert policy.state.consecutive_collisions == 1
-    nxt = policy.act(obs, np.zeros_like(obs), goal, (20.6, 40.5), 0.0)
+    assert marked[math.floor(20.6 + rim) + 1, 40] and not marked[1:21, 1:-1].any()  # ahead of the rim only
+    nxt = policy.act(marked, np.zeros_like(obs), goal, (20.6, 40.5), 0.0)
     assert nxt.status == PlanStatus.MOVING and nxt.action != Action.MOVE_FORWARD
     assert abs(nxt.waypoint[1] - 40.5) > 2  # it goes around the marks
     # a forward step that moved clears the count
-    assert not policy.observe_step((20.6, 40.5, 0.0), (25.6, 40.5, 0.0), Action.MOVE_FORWARD)
-    assert policy.state.consecutive_collisions == 0
+    assert not policy.recovery.observe_step((20.6, 40.5), (25.6, 40.5), Action.MOVE_FORWARD)
+    assert policy.recovery.state.consecutive_collisions == 0
 
 
 def test_unseen_wall_is_bypassed_after_collisions():
@@ -211,17 +225,33 @@ def test_unseen_wall_is_bypassed_after_collisions():
     true = known.copy()
     true[50, 25:76] = True  # a glass wall the map does not know
     policy = LocalPolicy(shape=known.shape)
-    step, steps, _, collisions = run(policy, true, known, np.array([(85, 50)]), (20.5, 50.5, 0.0))
+    pose, total = (20.5, 50.5, 0.0), 0
+    for _ in range(3):  # the navigator retries a target that timed out; the marks stay on the map
+        step, steps, poses, collisions = run(policy, true, known, np.array([(85, 50)]), pose)
+        pose, total = poses[-1], total + collisions
+        if step.status == PlanStatus.REACHED:
+            break
     assert step.status == PlanStatus.REACHED
-    assert collisions >= 1
+    assert total >= 1
+
+
+def test_circling_without_getting_closer_times_out():
+    obs = room(60, 60)
+    policy = LocalPolicy(shape=obs.shape)
+    # the agent walks a loop around a goal it never gets closer to (as around a node on an unseen dog bed)
+    loop = [(30.5 + 8 * math.cos(a), 30.5 + 8 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
+    statuses = [policy.act(obs, np.zeros_like(obs), np.array([(30, 30)]), loop[t % 12], 0.0)
+                for t in range(RCFG.goal_patience_steps + 2)]
+    assert statuses[-1].status == PlanStatus.STUCK and statuses[-1].reason == "no progress"
+    assert all(s.status == PlanStatus.MOVING for s in statuses[:RCFG.goal_patience_steps])
 
 
 def test_repeated_collisions_end_in_stuck_and_the_next_goal_starts_fresh():
     obs = room(60, 60)
     policy = LocalPolicy(shape=obs.shape)
     pose = (20.5, 20.5, 0.0)
-    for _ in range(CFG.max_collisions):
-        policy.observe_step(pose, pose, Action.MOVE_FORWARD)
+    for _ in range(RCFG.max_collisions):
+        policy.recovery.observe_step(pose[:2], pose[:2], Action.MOVE_FORWARD)
     step = policy.act(obs, np.zeros_like(obs), np.array([(50, 50)]), pose[:2], pose[2])
     assert step.status == PlanStatus.STUCK and step.action == Action.STOP
     again = policy.act(obs, np.zeros_like(obs), np.array([(50, 50)]), pose[:2], pose[2])
@@ -232,16 +262,16 @@ def test_no_progress_ends_in_stuck_within_progress_steps():
     obs = room(60, 60)
     policy = LocalPolicy(shape=obs.shape)
     statuses = [policy.act(obs, np.zeros_like(obs), np.array([(50, 50)]), (10.5, 10.5), 0.0).status
-                for _ in range(CFG.progress_steps + 1)]
-    assert statuses[:-1] == [PlanStatus.MOVING] * CFG.progress_steps
+                for _ in range(RCFG.progress_steps + 1)]
+    assert statuses[:-1] == [PlanStatus.MOVING] * RCFG.progress_steps
     assert statuses[-1] == PlanStatus.STUCK
 
 
 def test_a_detour_that_comes_back_is_not_stuck():
     obs = room(80, 80)
     policy = LocalPolicy(shape=obs.shape)
-    rows = [10 + 5 * i for i in range(6)] + [35 - 5 * i for i in range(6)] + [10] * (CFG.progress_steps - 11)
-    assert len(rows) == CFG.progress_steps + 1  # back where it was progress_steps calls ago
+    rows = [10 + 5 * i for i in range(6)] + [35 - 5 * i for i in range(6)] + [10] * (RCFG.progress_steps - 11)
+    assert len(rows) == RCFG.progress_steps + 1  # back where it was progress_steps calls ago
     statuses = {policy.act(obs, np.zeros_like(obs), np.array([(70, 70)]), (r + 0.5, 10.5), 0.0).status for r in rows}
     assert statuses == {PlanStatus.MOVING}
 

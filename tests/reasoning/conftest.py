@@ -36,9 +36,11 @@ def chat_body(text: str, model: str, prompt_tokens: int, completion_tokens: int)
 
 class FakeChatServer:
     """Serves POST /v1/chat/completions from a script of :class:`Reply` (the last one repeats
-    when the script runs out). ``requests``: (headers dict, JSON body) of every request."""
+    when the script runs out), or from ``respond(body) -> Reply`` when that is set.
+    ``requests``: (headers dict, JSON body) of every request."""
 
-    def __init__(self):
+    def __init__(self, respond=None):
+        self.respond = respond
         self.script: deque[Reply] = deque()
         self.last = Reply(text='{"probabilities": {}}')
         self.requests: list[tuple[dict, dict]] = []
@@ -55,8 +57,11 @@ class FakeChatServer:
                 body = json.loads(self.rfile.read(length) or b"{}")
                 with server._lock:
                     server.requests.append(({k.lower(): v for k, v in self.headers.items()}, body))
-                    reply = server.script.popleft() if server.script else server.last
-                    server.last = reply
+                    if server.respond is not None:
+                        reply = server.respond(body)
+                    else:
+                        reply = server.script.popleft() if server.script else server.last
+                        server.last = reply
                 if reply.delay_s and server.stop.wait(reply.delay_s):
                     return
                 if not self.path.endswith("/chat/completions"):

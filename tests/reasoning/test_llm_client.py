@@ -6,6 +6,7 @@ import json
 import logging
 import multiprocessing
 import socket
+import sys
 import threading
 import traceback
 
@@ -14,10 +15,10 @@ import pytest
 
 from tests.reasoning.conftest import Reply
 from voronav.config import ConfigError, from_dict
-from voronav.errors import InputError
+from voronav.errors import FatalError, InputError
 from voronav.reasoning.cache import CachedResponse, ResponseCache, cache_key
 from voronav.reasoning.config import LLMConfig
-from voronav.reasoning.llm_client import LLMError, OpenAIChatClient, make_client, redact
+from voronav.reasoning.llm_client import LLMEndpointError, LLMError, OpenAIChatClient, make_client, redact
 
 KEY = "sk-test-CANARY0123456789abcdefXYZ"
 MESSAGES = [{"role": "system", "content": "be brief"}, {"role": "user", "content": "hello"}]
@@ -27,6 +28,12 @@ MESSAGES = [{"role": "system", "content": "be brief"}, {"role": "user", "content
 def api_key(monkeypatch):
     monkeypatch.setenv("OPENAI_API_KEY", KEY)
     return KEY
+
+
+def closed_port_url() -> str:
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        return f"http://127.0.0.1:{s.getsockname()[1]}/v1"
 
 
 def client_for(server, *, cache=None, max_retries=3, timeout_s=5.0, sleeps=None, **kw) -> OpenAIChatClient:
@@ -75,7 +82,7 @@ def test_client_errors_are_not_retried(chat_server, api_key):
     with pytest.raises(LLMError) as info:
         client_for(chat_server).complete(MESSAGES)
     assert info.value.kind == "client" and info.value.status == 400 and info.value.attempts == 1
-    assert not info.value.retryable
+    assert not info.value.retryable and not isinstance(info.value, FatalError)  # only this request is refused
     assert len(chat_server.requests) == 1
     assert "unknown field" in str(info.value)
 
@@ -85,7 +92,42 @@ def test_retries_run_out(chat_server, api_key):
     with pytest.raises(LLMError) as info:
         client_for(chat_server, max_retries=2).complete(MESSAGES)
     assert info.value.kind == "server" and info.value.attempts == 3 and info.value.retryable
+    assert isinstance(info.value, LLMEndpointError)  # still failing after every retry: the run stops
     assert len(chat_server.requests) == 3
+
+
+@pytest.mark.parametrize("status, fatal", [(401, True), (402, True), (403, True), (404, True), (400, False),
+                                           (413, False), (422, False)])
+def test_which_client_errors_stop_the_run(chat_server, api_key, status, fatal):
+    chat_server.reply(Reply(status=status, error_message="nope"))
+    with pytest.raises(LLMError) as info:
+        client_for(chat_server).complete(MESSAGES)
+    assert isinstance(info.value, LLMEndpointError) == isinstance(info.value, FatalError) == fatal
+    assert len(chat_server.requests) == 1
+
+
+def test_rejected_key_names_endpoint_cause_and_variable(chat_server, api_key):
+    chat_server.reply(Reply(status=401, error_message=f"Incorrect API key provided: {KEY}"))
+    with pytest.raises(LLMEndpointError) as info:
+        client_for(chat_server).complete(MESSAGES)
+    text = str(info.value)
+    assert chat_server.url in text and "API key was rejected" in text and "$OPENAI_API_KEY" in text
+    assert "\n" not in text and KEY not in text
+
+
+def test_retries_stop_after_give_up_after_s(chat_server, api_key):
+    """The waits of a failing request are bounded in time as well as in number."""
+    now = [0.0]
+
+    def sleep(s):
+        now[0] += s
+
+    chat_server.reply(Reply(status=503))
+    client = OpenAIChatClient("m", chat_server.url, max_retries=10, backoff_s=1.0, backoff_max_s=30.0,
+                              give_up_after_s=5.0, sleep=sleep, clock=lambda: now[0])
+    with pytest.raises(LLMEndpointError) as info:
+        client.complete(MESSAGES)
+    assert now[0] <= 5.0 and 2 <= info.value.attempts < 11
 
 
 def test_timeout_raises_after_retries(chat_server, api_key):
@@ -97,13 +139,18 @@ def test_timeout_raises_after_retries(chat_server, api_key):
 
 
 def test_connection_refused():
-    with socket.socket() as s:  # a port nobody listens on
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    client = OpenAIChatClient("m", f"http://127.0.0.1:{port}/v1", max_retries=1, sleep=lambda s: None)
-    with pytest.raises(LLMError) as info:
+    url = closed_port_url()
+    client = OpenAIChatClient("m", url, max_retries=1, sleep=lambda s: None)
+    with pytest.raises(LLMEndpointError) as info:
         client.complete(MESSAGES)
     assert info.value.kind == "connection" and info.value.attempts == 2
+    assert url in str(info.value) and "Connection refused" in str(info.value)
+
+
+def test_missing_openai_package_is_an_input_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "openai", None)  # import openai now raises ImportError
+    with pytest.raises(InputError, match=r"pip install 'voronav\[llm\]'"):
+        OpenAIChatClient("m", "http://127.0.0.1:1/v1")
 
 
 def test_local_server_needs_no_key_but_openai_does(chat_server, monkeypatch):
@@ -134,6 +181,31 @@ def test_cache_answers_repeated_request_without_http(chat_server, api_key, tmp_p
     chat_server.reply("other")
     assert rerun.complete(MESSAGES, max_tokens=5).text == "other"
     assert len(chat_server.requests) == 2
+
+
+def test_cache_does_not_hide_a_dead_endpoint(chat_server, api_key, tmp_path):
+    """An answer another endpoint gave for the same model is not replayed."""
+    cache = ResponseCache(tmp_path / "c.sqlite")
+    chat_server.reply("from the live server")
+    assert client_for(chat_server, cache=cache).complete(MESSAGES).text == "from the live server"
+    dead = OpenAIChatClient("test-model", closed_port_url(), max_retries=0, cache=cache)
+    with pytest.raises(LLMEndpointError, match="Connection refused"):
+        dead.complete(MESSAGES)
+    assert dead.cache_hits == 0 and dead.network_requests == 1
+
+
+def test_only_cacheable_answers_are_stored_or_replayed(chat_server, api_key, tmp_path):
+    cache = ResponseCache(tmp_path / "c.sqlite")
+    client = client_for(chat_server, cache=cache)
+    chat_server.reply("garbage", "garbage again", "good")
+    assert client.complete(MESSAGES, cacheable=lambda text: text == "good").text == "garbage"
+    assert len(cache) == 0
+    client.complete(MESSAGES)  # "garbage again", stored: no test given
+    assert len(cache) == 1
+    # A stored answer the caller cannot use is asked again, and the usable answer replaces it.
+    assert client.complete(MESSAGES, cacheable=lambda text: text == "good").text == "good"
+    assert client.complete(MESSAGES).text == "good" and len(cache) == 1
+    assert len(chat_server.requests) == 3
 
 
 def test_failures_are_not_cached(chat_server, api_key, tmp_path):
@@ -200,12 +272,21 @@ def test_redact():
 
 # --- the cache ---------------------------------------------------------------------------
 
-def test_cache_key_depends_on_model_messages_and_params():
-    base = cache_key("m", MESSAGES, {"temperature": 0, "max_tokens": 10})
-    assert base == cache_key("m", [dict(m) for m in MESSAGES], {"max_tokens": 10, "temperature": 0})
-    assert base != cache_key("m2", MESSAGES, {"temperature": 0, "max_tokens": 10})
-    assert base != cache_key("m", MESSAGES[:1], {"temperature": 0, "max_tokens": 10})
-    assert base != cache_key("m", MESSAGES, {"temperature": 0, "max_tokens": 11})
+def test_cache_key_depends_on_endpoint_model_messages_and_params():
+    url = "http://a:8000/v1/"
+    base = cache_key(url, "m", MESSAGES, {"temperature": 0, "max_tokens": 10})
+    assert base == cache_key(url, "m", [dict(m) for m in MESSAGES], {"max_tokens": 10, "temperature": 0})
+    assert base != cache_key("http://b:8000/v1/", "m", MESSAGES, {"temperature": 0, "max_tokens": 10})
+    assert base != cache_key(url, "m2", MESSAGES, {"temperature": 0, "max_tokens": 10})
+    assert base != cache_key(url, "m", MESSAGES[:1], {"temperature": 0, "max_tokens": 10})
+    assert base != cache_key(url, "m", MESSAGES, {"temperature": 0, "max_tokens": 11})
+    assert base != cache_key(url, "m", MESSAGES, {"temperature": 0.5, "max_tokens": 10})
+
+
+def test_endpoint_of_the_cache_key_carries_no_credentials(api_key):
+    client = OpenAIChatClient("m", f"http://user:{KEY}@host:8000/v1?api-version=2", max_retries=0)
+    assert client.endpoint.startswith("http://host:8000/v1") and "api-version=2" in client.endpoint
+    assert KEY not in client.endpoint
 
 
 def test_cache_persists_and_first_answer_wins(tmp_path):

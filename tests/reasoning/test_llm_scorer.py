@@ -11,7 +11,8 @@ from tests.reasoning.conftest import Reply
 from voronav.planning.scoring import NeighborContext, PathObjectInfo
 from voronav.reasoning import prompts
 from voronav.reasoning.cache import ResponseCache
-from voronav.reasoning.llm_client import LLMError, OpenAIChatClient
+from voronav.errors import FatalError
+from voronav.reasoning.llm_client import LLMEndpointError, OpenAIChatClient
 from voronav.reasoning.llm_scorer import LLMScorer
 
 KEY = "sk-test-SCORERKEY-0123456789"
@@ -96,7 +97,7 @@ def test_missing_area_supplied_by_the_second_answer(chat_server, client):
 
 
 def test_malformed_but_repairable_answer_needs_no_second_request(chat_server, client):
-    chat_server.reply(PATHS, "Sure! ```json\n{'probabilities': {'Area A': '10%', 'Area B': '90%', 'Area C': 40,},}\n```")
+    chat_server.reply(PATHS, "Sure! ```json\n{'probabilities': {'Area A': '10%', 'Area B': '90%', 'Area C': 0.4,},}\n```")
     result = LLMScorer(client).score("bed", NEIGHBORS)
     np.testing.assert_allclose(result.scores, [0.1, 0.9, 0.4])
     assert len(chat_server.requests) == 2
@@ -160,14 +161,40 @@ def test_cached_rerun_costs_no_tokens(chat_server, monkeypatch, tmp_path):
     assert again.log["decision"]["cached"] == [True]
 
 
-def test_transient_failure_falls_back_but_a_refused_key_raises(chat_server, client):
-    chat_server.reply(Reply(status=503, error_message="overloaded"))
+def test_a_refused_request_falls_back_and_is_counted(chat_server, client):
+    chat_server.reply(PATHS, Reply(status=400, error_message="context length exceeded"))
     result = LLMScorer(client).score("bed", NEIGHBORS)
     np.testing.assert_allclose(result.scores, [0.5, 0.5, 0.5])
-    assert "overloaded" in result.log["decision"]["error"] and result.log["fallback"] is True
-    chat_server.reply(Reply(status=401, error_message="bad key"))
-    with pytest.raises(LLMError):
+    assert "context length" in result.log["decision"]["error"] and result.log["fallback"] is True
+    assert result.llm_fallbacks == 1 and result.log["fell_back"] is True
+
+
+def test_a_model_answer_is_no_fallback_and_nothing_known_is_none_either(chat_server, client):
+    chat_server.reply(PATHS, '{"probabilities": {"A": 0.1, "B": 0.9, "C": 0.4}}')
+    assert LLMScorer(client).score("bed", NEIGHBORS).llm_fallbacks == 0
+    assert LLMScorer(client).score("bed", [neighbor(1), neighbor(2)]).llm_fallbacks == 0  # no request sent
+
+
+def test_garbage_falls_back_is_counted_and_is_not_cached(chat_server, monkeypatch, tmp_path):
+    monkeypatch.setenv("OPENAI_API_KEY", KEY)
+    cache = ResponseCache(tmp_path / "c.sqlite")
+    client = OpenAIChatClient("test-model", chat_server.url, max_retries=0, cache=cache)
+    chat_server.reply("{{{ not json")
+    result = LLMScorer(client).score("bed", NEIGHBORS)
+    assert result.llm_fallbacks == 1 and result.log["path"]["raw_object_lists"] == ["A", "B", "C"]
+    assert len(cache) == 0  # a rerun asks again instead of replaying the garbage
+    chat_server.reply(PATHS, '{"probabilities": {"A": 0.1, "B": 0.9, "C": 0.4}}')
+    fixed = LLMScorer(client).score("bed", NEIGHBORS)
+    assert fixed.llm_fallbacks == 0 and len(cache) == 2
+
+
+@pytest.mark.parametrize("reply", [Reply(status=401, error_message="bad key"), Reply(status=404),
+                                   Reply(status=503, error_message="overloaded")])
+def test_an_endpoint_failure_is_raised_never_fallen_back_on(chat_server, client, reply):
+    chat_server.reply(reply)
+    with pytest.raises(LLMEndpointError) as info:
         LLMScorer(client).score("bed", NEIGHBORS)
+    assert isinstance(info.value, FatalError) and chat_server.url in str(info.value)
 
 
 def test_prompt_builders():

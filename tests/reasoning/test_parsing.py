@@ -48,10 +48,14 @@ def corrupted_answers(draw):
     """(answer text, area ids, expected probabilities, whether the JSON syntax is broken)."""
     n = draw(st.integers(1, 6))
     ids = area_ids(n)
-    expected = {a: draw(st.integers(0, 1000)) / 1000 for a in ids}
     key = KEY_STYLES[draw(st.sampled_from(sorted(KEY_STYLES)))]
-    # Bare numbers above 1 read as percentages only when some value shows it (> 1).
-    bare_percent = draw(st.booleans()) and max(expected.values()) > 0.01
+    # Bare numbers above 1 read as percentages only when they clearly are: summing to 100.
+    bare_percent = draw(st.booleans())
+    if bare_percent:
+        cuts = sorted(draw(st.lists(st.integers(0, 1000), min_size=n - 1, max_size=n - 1)))
+        expected = {a: (hi - lo) / 1000 for a, lo, hi in zip(ids, [0, *cuts], [*cuts, 1000])}
+    else:
+        expected = {a: draw(st.integers(0, 1000)) / 1000 for a in ids}
     values = {}
     for a, p in expected.items():
         if bare_percent:
@@ -129,8 +133,8 @@ def test_deep_nesting_and_huge_input_do_not_raise():
     ('Here you go:\n```json\n{"probabilities": {"A": 0.7, "B": 0.2}}\n```', {"A": 0.7, "B": 0.2}, False),
     ("{'probabilities': {'A': 0.7, 'B': 0.2,},}", {"A": 0.7, "B": 0.2}, True),
     ('{"probabilities": {"Area A": "70%", "area b": "20 %"}}', {"A": 0.7, "B": 0.2}, True),
-    ('{"probabilities": {"A": 70, "B": 20}}', {"A": 0.7, "B": 0.2}, True),  # all <= 100: percentages
-    ('{"probabilities": {"A": 170, "B": 0.2}}', {"A": 1.0, "B": 0.2}, True),  # not all <= 100: clipped
+    ('{"probabilities": {"A": 70, "B": 20}}', {"A": 0.7, "B": 0.2}, True),  # sum 90, near 100: percentages
+    ('{"probabilities": {"A": 60, "B": "40%"}}', {"A": 0.6, "B": 0.4}, True),
     ('{"probabilities": {"A": -0.3, "B": "0.2"}}', {"A": 0.0, "B": 0.2}, True),
     ('{"probabilities": {"A": 1, "B": 0}}', {"A": 1.0, "B": 0.0}, False),
     ('{probabilities: {A: 0.7, B: 0.2}}', {"A": 0.7, "B": 0.2}, True),  # unquoted keys
@@ -148,6 +152,38 @@ def test_known_answers(text, expected, repaired):
     assert result.ok, result
     assert result.values == pytest.approx(expected)
     assert result.repaired == repaired, result.repairs
+
+
+@pytest.mark.parametrize("text, read, rejected", [
+    ('{"A": 0.8, "B": 5}', {"A": 0.8}, ["B"]),  # mixed scales: B is no probability; A is not scaled down
+    ('{"A": 70, "B": 40, "C": 20}', {}, ["A", "B", "C"]),  # sum 130: not clearly percentages
+    ('{"A": 170, "B": 0.2}', {"B": 0.2}, ["A"]),
+    ('{"A": "150%", "B": "20%"}', {"B": 0.2}, ["A"]),
+])
+def test_values_above_one_that_are_not_clearly_percentages_are_errors(text, read, rejected):
+    result = parse_probabilities(text, ["A", "B", "C"][: len(read) + len(rejected)])
+    assert not result.ok and result.values == pytest.approx(read)
+    for a in rejected:
+        assert any(f"area {a}:" in e and "not a probability" in e for e in result.errors), result.errors
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.one_of(st.floats(-5, 150, allow_nan=False), st.integers(0, 100)), min_size=1, max_size=6),
+       st.booleans())
+def test_parsing_keeps_the_ranking(numbers, as_percent_strings):
+    """Whatever the scale, the values read keep the order of the values written: one area
+    never overtakes another (ties only where negatives clip to 0)."""
+    ids = area_ids(len(numbers))
+    written = {a: f"{v!r}%" if as_percent_strings else v for a, v in zip(ids, numbers)}
+    text = "{" + ", ".join(f'"{a}": ' + (f'"{w}"' if isinstance(w, str) else repr(w)) for a, w in written.items()) + "}"
+    result = parse_probabilities(text, ids)
+    read = [(float(v), result.values[a]) for a, v in zip(ids, numbers) if a in result.values]
+    for x, px in read:
+        for y, py in read:
+            if x < y:
+                assert px <= py and (px < py or px == 0.0), (text, result.values)
+    if result.ok and not as_percent_strings and all(0 <= v <= 1 for v in numbers):
+        assert [result.values[a] for a in ids] == pytest.approx([float(v) for v in numbers])  # no rescaling
 
 
 def test_missing_extra_and_unusable_areas():

@@ -4,8 +4,19 @@ import numpy as np
 import pytest
 
 from voronav.geometry.camera import CameraConfig
-from voronav.sim.env import LOOK_DOWN, LOOK_UP, MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, EnvConfig, ObjectNavEnv
+from voronav.sim.env import (
+    LOOK_DOWN,
+    LOOK_UP,
+    MOVE_FORWARD,
+    STOP,
+    TURN_LEFT,
+    TURN_RIGHT,
+    EnvConfig,
+    ObjectNavEnv,
+    frames_at,
+)
 from voronav.sim.episodes import Episode, sample_episodes, yaw_to_quaternion
+from voronav.sim.renderer import PixelGrid
 from voronav.sim.sources import load_houses
 
 SMALL = EnvConfig(camera=CameraConfig(width=64, height=48), max_steps=20)
@@ -90,3 +101,44 @@ def test_stop_at_goal_succeeds_and_bad_input_is_rejected(house_and_episode):
         env.step(7)
     with pytest.raises(ValueError, match="scene"):
         env.reset(options={"episode": Episode("x", "other", (0, 0, 0), (0, 0, 0, 1), "bed", 1, 1, "")})
+
+
+def test_lazy_frames_cast_the_named_pixels_and_the_rest_on_demand(house_and_episode):
+    house, episode = house_and_episode
+    full_env = ObjectNavEnv(house, SMALL)
+    lazy_env = ObjectNavEnv(house, SMALL, pixels=[PixelGrid(4, 2)])
+    lazy, _ = lazy_env.reset(options={"episode": episode})
+    full, _ = full_env.reset(options={"episode": episode})
+    assert set(lazy) == set(full) and lazy_env.observation_space.contains(lazy)
+    frames = ("depth", "semantic", "instance")
+    grid = np.zeros((48, 64), bool)
+    grid[2::4, 2::4] = True
+    for name in frames:
+        np.testing.assert_array_equal(lazy[name][grid], full[name][grid], err_msg=name)
+        assert not lazy[name][~grid].any(), name
+    assert not lazy["rgb"].any()
+    # Readers of other pixels ask for them: cast from the observation's own pose, even a step later.
+    lazy_next, *_ = lazy_env.step(TURN_RIGHT)
+    assert frames_at(lazy, PixelGrid(2)) is lazy
+    coarse = np.zeros((48, 64), bool)
+    coarse[::2, ::2] = True
+    for name in frames:
+        np.testing.assert_array_equal(lazy[name][grid | coarse], full[name][grid | coarse], err_msg=name)
+        assert not lazy[name][~(grid | coarse)].any(), name
+    frames_at(lazy)
+    for name in (*frames, "rgb"):
+        np.testing.assert_array_equal(lazy[name], full[name], err_msg=name)
+    full_next, *_ = full_env.step(TURN_RIGHT)
+    np.testing.assert_array_equal(lazy_env.render(), full_next["rgb"])
+    np.testing.assert_array_equal(frames_at(lazy_next)["depth"], full_next["depth"])
+    plain = dict(full_next)
+    assert frames_at(plain, PixelGrid(3)) is plain  # full frames from elsewhere pass through
+
+
+def test_full_frames_setting_casts_everything_whatever_the_pixels(house_and_episode):
+    house, episode = house_and_episode
+    config = EnvConfig(camera=SMALL.camera, max_steps=20, full_frames=True)
+    obs, _ = ObjectNavEnv(house, config, pixels=[PixelGrid(4, 2)]).reset(options={"episode": episode})
+    want, _ = ObjectNavEnv(house, SMALL).reset(options={"episode": episode})
+    for name in ("rgb", "depth", "semantic", "instance"):
+        np.testing.assert_array_equal(obs[name], want[name], err_msg=name)

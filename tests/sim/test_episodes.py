@@ -167,7 +167,9 @@ def test_sampled_episodes_obey_the_rules(house, dataset):
 
 def test_goals_by_category_follow_habitat_layout(house, dataset):
     keys = set(dataset.goals_by_category)
-    assert keys == {goals_key(house.id, c) for c in ("bed", "tv", "chair", "plant", "toilet")}
+    # Only keys some episode uses (Habitat readers expect no others), among the 5 categories present.
+    assert keys == {e.goals_key for e in dataset.episodes}
+    assert keys <= {goals_key(house.id, c) for c in ("bed", "tv", "chair", "plant", "toilet")}
     assert goals_key(house.id, "bed") == "house-a_bed"  # Habitat keys by the scene id's basename
     for e in dataset.episodes:
         assert e.goals_key in keys
@@ -177,6 +179,8 @@ def test_goals_by_category_follow_habitat_layout(house, dataset):
     for goals in dataset.goals_by_category.values():
         for g in goals:
             assert g.view_points
+            # the instance id, as in obs["instance"] (habitat-lab's OBJECT_ID goal spec reads it)
+            assert house.objects[g.object_name_id - 1].id == g.object_id
             for v in g.view_points:
                 assert nav.is_navigable(v.position[0], v.position[2]) and v.position[1] == 0.0 and v.iou is None
                 # each view point faces the object

@@ -1,7 +1,11 @@
-"""Procedural houses: determinism, layout, doors, furniture, round trip through the loader."""
+"""Procedural houses: determinism, layout, doors, furniture, round trip through the loader.
+
+The invariants are checked for both generators (``generated`` and ``generated-large``);
+tests/sim/test_large_houses.py has what only the large houses promise."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import warnings
 
@@ -10,20 +14,20 @@ import numpy as np
 import pytest
 
 from voronav.sim.categories import GOAL_CATEGORIES, goal_category_of
-from voronav.sim.generator import GeneratorConfig, generate_house_dict
+from voronav.sim.generator import HALLWAY, GeneratorConfig, generate_house_dict, generate_large_house_dict
 from voronav.sim.procthor_format import house_from_dict
 
 SEEDS = range(30)
 
 
-@pytest.fixture(scope="module")
-def generated():
-    """(dict, House) for each seed of SEEDS with the default config."""
+@pytest.fixture(scope="module", params=[generate_house_dict, generate_large_house_dict], ids=["small", "large"])
+def generated(request):
+    """(dict, House) for each seed of SEEDS with the default config, for each generator."""
     out = []
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # every generated asset is in the database
         for seed in SEEDS:
-            data = generate_house_dict(seed)
+            data = request.param(seed)
             out.append((data, house_from_dict(data, f"g{seed}")))
     return out
 
@@ -43,6 +47,14 @@ def test_same_seed_same_house_and_json_serialisable():
     a, b = generate_house_dict(11), generate_house_dict(11)
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     assert a != generate_house_dict(12)
+
+
+def test_small_houses_unchanged():
+    """The small generator's output stays what earlier results were measured on (a change
+    here means every earlier generated:N result is on other houses)."""
+    digests = {seed: hashlib.sha256(json.dumps(generate_house_dict(seed), sort_keys=True).encode()).hexdigest()[:16]
+               for seed in range(4)}
+    assert digests == {0: "6590525c93541dd0", 1: "343409c49e26a748", 2: "39ba7899c28587aa", 3: "1acf48900296fa2b"}
 
 
 def test_room_count_within_configured_range():
@@ -148,6 +160,6 @@ def test_round_trip_keeps_every_object(generated):
         assert house.skipped_assets == []
         assert len(house.objects) == count(data["objects"])
         assert [r.room_type for r in house.rooms] == [r["roomType"] for r in data["rooms"]]
-        assert {r.room_type for r in house.rooms} <= {"Bedroom", "Bathroom", "Kitchen", "LivingRoom"}
+        assert {r.room_type for r in house.rooms} <= {"Bedroom", "Bathroom", "Kitchen", "LivingRoom", HALLWAY}
         assert 2.5 <= house.walls[0].height <= 3.0
     assert any(w.holes and w.holes[0].kind == "window" for _, h in generated for w in h.walls)

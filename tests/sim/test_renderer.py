@@ -11,7 +11,7 @@ from voronav.geometry.camera import CameraConfig, pixel_rays
 from voronav.geometry.pose import Pose
 from voronav.sim.categories import LabelVocabulary
 from voronav.sim.house import Hole, House, HouseObject, Room, Wall
-from voronav.sim.renderer import Renderer, median_render_ms
+from voronav.sim.renderer import PixelGrid, Renderer, median_render_ms
 from voronav.sim.scene import build_scene_mesh, category_colour, triangulate_polygon, wall_rectangles
 
 VOCAB = LabelVocabulary(["Bed", "Chair", "Sofa"])
@@ -226,3 +226,43 @@ def test_median_render_ms_reports_a_positive_time():
     assert median_render_ms(renderer, [Pose(0, 0, 0), Pose(0, 0, 1)]) > 0
     with pytest.raises(ValueError):
         median_render_ms(renderer, [])
+
+
+# ----------------------------------------------------------------------------- casting some pixels
+
+
+def furnished_room():
+    objs = [box("bed|1", "Bed", (0.5, 0.3, 3.0), (1.4, 0.6, 2.0)), box("chair|2", "Chair", (-1.2, 0.5, 2.0), (0.5, 1, 0.5))]
+    house = House("h", [rect_room(-3, -1, 3, 5)], [wall((-3, 5), (3, 5)), wall((-3, -1), (-3, 5))], objs)
+    return Renderer(build_scene_mesh(house, VOCAB), CAM)
+
+
+def test_pixel_grid_index_and_validation():
+    np.testing.assert_array_equal(PixelGrid(2, 1).index(4, 6), [7, 9, 11, 19, 21, 23])
+    np.testing.assert_array_equal(PixelGrid().index(2, 3), np.arange(6))
+    assert PixelGrid(4, 9).index(8, 8).size == 0  # an offset past the frame selects nothing
+    for stride, offset in ((0, 0), (2, -1)):
+        with pytest.raises(ValueError, match="PixelGrid"):
+            PixelGrid(stride, offset)
+
+
+@pytest.mark.parametrize("pose", [Pose(0.2, 0.1, 0.0), Pose(-0.5, 0.4, -0.2, tilt=math.radians(-30))])
+def test_casting_some_pixels_gives_the_full_frames_values_there(pose):
+    renderer = furnished_room()
+    full = renderer.render(pose)
+    index = np.union1d(PixelGrid(4, 2).index(48, 64), PixelGrid(3).index(48, 64))
+    part = renderer.render(pose, renderer.rays(index))
+    rest = np.setdiff1d(np.arange(48 * 64), index)
+    for name in ("depth", "semantic", "instance"):
+        got, want = getattr(part, name).ravel(), getattr(full, name).ravel()
+        assert got.dtype == want.dtype and got.shape == want.shape
+        np.testing.assert_array_equal(got[index], want[index], err_msg=name)  # bit for bit: the same rays
+        assert not got[rest].any(), name
+    assert len(np.unique(full.instance.ravel()[index])) == 3  # the view shows the bed, the chair and structure
+    assert not part.rgb.any()  # rgb is shaded for whole frames only
+    renderer.fill(part, pose, renderer.rays(rest))  # the remaining pixels complete the frame
+    for name in ("depth", "semantic", "instance"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(full, name), err_msg=name)
+    renderer.fill(part, pose, renderer.rays(None))
+    np.testing.assert_array_equal(part.rgb, full.rgb)
+    renderer.fill(part, pose, renderer.rays(np.empty(0, np.int64)))  # nothing to cast

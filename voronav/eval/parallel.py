@@ -19,6 +19,7 @@ import multiprocessing
 import queue
 import signal
 import traceback
+import warnings
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -122,11 +123,19 @@ class _RayWorker:
         return list(self.runner.run_house(house, episodes, self.agent))
 
 
+_RAY_TRIES = 3  # runs of one chunk on fresh actors before a worker that keeps dying stops the run
+
+
 def run_ray(runner, chunks: Sequence[Chunk], address: str, workers: int | None = None) -> Iterator[dict]:
     """Results of all chunks from Ray actors, one house chunk per task, each chunk's results
     when it finishes. ``address``: "local" starts a Ray instance on this machine, anything
     else is passed to ``ray.init(address=...)`` (e.g. "auto" or "ray://head:10001").
-    ``workers``: number of actors (default: one per CPU of the cluster)."""
+    ``workers``: number of actors (default: one per CPU of the cluster).
+
+    An actor that dies (its process killed, its node lost) loses the results of the chunk it
+    was running, since a chunk's results come back together: that chunk is run again on a
+    fresh actor, up to ``_RAY_TRIES`` times in all. Raises WorkerError when an actor cannot
+    build the agent, a chunk raises, or a chunk's actors keep dying."""
     try:
         import ray
     except ImportError:
@@ -145,23 +154,38 @@ def run_ray(runner, chunks: Sequence[Chunk], address: str, workers: int | None =
     n = min(n, len(chunks))
     actor_class = ray.remote(num_cpus=1)(_RayWorker)
     actors = [actor_class.remote(runner) for _ in range(n)]
-    todo = list(chunks)
-    running = {}  # object ref -> actor
+    todo = [(chunk, 1) for chunk in chunks]  # (chunk, which try this is)
+    running = {}  # object ref -> (actor, chunk, try)
+
+    def submit(actor) -> None:
+        (house, episodes), tries = todo.pop(0)
+        running[actor.run.remote(house, episodes)] = (actor, (house, episodes), tries)
+
     try:
         for actor in actors:
             if todo:
-                house, episodes = todo.pop(0)
-                running[actor.run.remote(house, episodes)] = actor
+                submit(actor)
         while running:
             (ref,), _ = ray.wait(list(running), num_returns=1)
-            actor = running.pop(ref)
+            actor, chunk, tries = running.pop(ref)
             try:
                 records = ray.get(ref)
-            except (ray.exceptions.RayActorError, ray.exceptions.RayTaskError) as exc:
+            except ray.exceptions.RayActorError as exc:
+                if exc.actor_init_failed:
+                    raise WorkerError(f"a Ray worker could not build the agent: {exc}") from None
+                if tries >= _RAY_TRIES:
+                    raise WorkerError(f"Ray workers died {tries} times running house {chunk[0].id!r}: {exc}") from None
+                warnings.warn(f"a Ray worker died running house {chunk[0].id!r}; running its "
+                              f"{len(chunk[1])} episode(s) again on a new worker")
+                actors.remove(actor)
+                actor = actor_class.remote(runner)
+                actors.append(actor)
+                todo.insert(0, (chunk, tries + 1))
+                records = []
+            except ray.exceptions.RayTaskError as exc:
                 raise WorkerError(f"a Ray worker failed: {exc}") from None
             if todo:
-                house, episodes = todo.pop(0)
-                running[actor.run.remote(house, episodes)] = actor
+                submit(actor)
             yield from records
     finally:
         for actor in actors:

@@ -1,34 +1,62 @@
-"""Tables of RESULTS.jsonl files, laid out like the paper's Table 1 / Table 4.
+"""Tables of RESULTS.jsonl files, laid out like the paper's Table 1 / Table 4, and paired
+comparisons of two runs.
 
 One row per (agent, run): N episodes, Success, SPL, SCA, SEA (percent, means over
 episodes), DTG (mean metres to the nearest goal view point at the end, over episodes where
-the goal was reachable) and mean steps; then Success per goal category, then the failure
-breakdown (percent of episodes per failure class, appendix B.2; "error" is an episode that
-raised). Results with the same key in several files or lines count once (the last).
+the goal was reachable), each with a seeded bootstrap interval over episodes
+(:mod:`voronav.eval.stats`), and mean steps; then where the steps go (look-around, travel,
+approach, recovery), Success per goal category, and the failure breakdown (percent of
+episodes per failure class, appendix B.2; "error" is an episode that raised). Fields newer
+than a results file (the step breakdown, ``llm_fallbacks``, ``benchmark``) show as "-".
+Results with the same key in several files or lines count once (the last).
 """
 
 from __future__ import annotations
 
 import csv
 import os
+import warnings
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from voronav.errors import InputError
 from voronav.eval.results import FAILURE_CLASSES, latest_by_key, read_results
+from voronav.eval.stats import (
+    CONFIDENCE,
+    N_RESAMPLES,
+    SEED,
+    Estimate,
+    difference_interval,
+    mean_interval,
+)
 from voronav.sim.categories import GOAL_CATEGORIES
 
 FAILURE_COLUMNS = ("success", *(c for c in FAILURE_CLASSES if c))  # "" is success
+RATES = ("success", "spl", "sca", "sea")  # per-episode values in [0, 1], shown in percent
+METRICS = (*RATES, "dtg")  # the means that get an interval; DTG in metres
+STEP_PHASES = ("lookaround", "travel", "approach", "recovery")  # record fields steps_<phase>
+
+
+class MixedRunsWarning(UserWarning):
+    """The results hold several runs of one agent, whose rows are not comparable episode for episode."""
 
 
 @dataclass(frozen=True)
 class RunSummary:
     """Means of one (agent, run). Rates are in [0, 1]; ``dtg`` metres (None when no episode
     had a finite DTG); ``per_category``: category -> (episodes, success rate);
-    ``failures``: FAILURE_COLUMNS entry -> share of episodes."""
+    ``failures``: FAILURE_COLUMNS entry -> share of episodes.
+
+    ``intervals``: METRICS entry -> (lo, hi) bootstrap interval of its mean at level
+    ``confidence``, in the mean's units (no ``dtg`` entry when ``dtg`` is None).
+    ``benchmark``: the records' benchmark name(s), None when they carry none.
+    ``phase_steps``: STEP_PHASES entry -> mean steps per episode and ``phase_shares`` ->
+    share of all the row's steps; ``llm_fallbacks``: mean fallbacks per episode and
+    ``fallback_share``: share of episodes with at least one. Each is None unless every
+    episode of the row carries the field (files older than it)."""
 
     agent: str
     run: str
@@ -41,6 +69,18 @@ class RunSummary:
     steps: float
     per_category: dict[str, tuple[int, float]]
     failures: dict[str, float]
+    intervals: dict[str, tuple[float, float]]
+    confidence: float = CONFIDENCE
+    benchmark: str | None = None
+    phase_steps: dict[str, float] | None = None
+    phase_shares: dict[str, float] | None = None
+    llm_fallbacks: float | None = None
+    fallback_share: float | None = None
+
+    def estimate(self, metric: str) -> Estimate | None:
+        """The METRICS entry's mean with its interval (None for a missing DTG)."""
+        mean = getattr(self, metric)
+        return None if mean is None else Estimate(mean, *self.intervals[metric])
 
 
 def load_results(paths: Iterable[str | os.PathLike]) -> list[dict]:
@@ -57,25 +97,70 @@ def _mean(values: Sequence[float]) -> float:
     return float(np.mean(values)) if len(values) else 0.0
 
 
-def summarize(records: Sequence[dict]) -> list[RunSummary]:
-    """One summary per (agent, run), in order of first appearance."""
+def metric_values(records: Sequence[dict], metric: str) -> np.ndarray:
+    """(n,) float per-episode values of a METRICS entry, in record order; for ``dtg`` only
+    the episodes whose goal was reachable at the end (the others have no distance)."""
+    return np.array([r[metric] for r in records if r[metric] is not None], dtype=float)
+
+
+def group_rows(records: Iterable[dict]) -> dict[tuple[str, str], list[dict]]:
+    """(agent, run) -> its records, in order of first appearance: the report's rows."""
     groups: dict[tuple[str, str], list[dict]] = {}
     for r in records:
         groups.setdefault((r["agent"], r["run"]), []).append(r)
+    return groups
+
+
+def _warn_mixed_runs(rows: Iterable[tuple[str, str]]) -> None:
+    runs: dict[str, list[str]] = {}
+    for agent, run in rows:
+        runs.setdefault(agent, []).append(run)
+    mixed = {agent: rs for agent, rs in runs.items() if len(rs) > 1}
+    if mixed:
+        which = "; ".join(f"{agent}: {', '.join(rs)}" for agent, rs in mixed.items())
+        warnings.warn(f"rows come from different runs of the same agent ({which}): different settings, houses or "
+                      "episodes, so they are not comparable episode for episode", MixedRunsWarning, stacklevel=3)
+
+
+def summarize(records: Sequence[dict], *, confidence: float = CONFIDENCE, n_resamples: int = N_RESAMPLES,
+              seed: int = SEED) -> list[RunSummary]:
+    """One summary per (agent, run), in order of first appearance, with bootstrap intervals
+    (``n_resamples`` resamples from generator ``seed``, so the same records give the same
+    intervals). A MixedRunsWarning when an agent has rows from several runs."""
+    groups = group_rows(records)
+    _warn_mixed_runs(groups)
     out = []
     for (agent, run), rs in groups.items():
-        dtgs = [r["dtg"] for r in rs if r["dtg"] is not None]
+        means, intervals = {}, {}
+        for metric in METRICS:
+            values = metric_values(rs, metric)
+            if len(values):
+                est = mean_interval(values, confidence=confidence, n_resamples=n_resamples, seed=seed)
+                means[metric], intervals[metric] = est.value, (est.lo, est.hi)
         per_category = {}
         for cat in sorted({r["object_category"] for r in rs}, key=_category_order):
             hits = [r["success"] for r in rs if r["object_category"] == cat]
             per_category[cat] = (len(hits), _mean(hits))
         failures = {c: _mean([(r["failure"] or "success") == c for r in rs]) for c in FAILURE_COLUMNS}
+        benchmarks = sorted({r["benchmark"] for r in rs if r.get("benchmark")})
+        steps = np.array([r["steps"] for r in rs], dtype=float)
+        phase_steps = phase_shares = None
+        if all(f"steps_{p}" in r for r in rs for p in STEP_PHASES):
+            phase = {p: np.array([r[f"steps_{p}"] for r in rs], dtype=float) for p in STEP_PHASES}
+            phase_steps = {p: float(v.mean()) for p, v in phase.items()}
+            # Share of all the row's steps, not a mean of per-episode shares: long episodes
+            # weigh by their length, as they do in the time the agent spends.
+            phase_shares = {p: float(v.sum() / steps.sum()) if steps.sum() else 0.0 for p, v in phase.items()}
+        fallbacks = None
+        if all("llm_fallbacks" in r for r in rs):
+            fallbacks = np.array([r["llm_fallbacks"] for r in rs], dtype=float)
         out.append(RunSummary(
-            agent, run, len(rs),
-            success=_mean([r["success"] for r in rs]), spl=_mean([r["spl"] for r in rs]),
-            sca=_mean([r["sca"] for r in rs]), sea=_mean([r["sea"] for r in rs]),
-            dtg=_mean(dtgs) if dtgs else None, steps=_mean([r["steps"] for r in rs]),
-            per_category=per_category, failures=failures,
+            agent, run, len(rs), success=means["success"], spl=means["spl"], sca=means["sca"], sea=means["sea"],
+            dtg=means.get("dtg"), steps=float(steps.mean()), per_category=per_category, failures=failures,
+            intervals=intervals, confidence=confidence, benchmark=", ".join(benchmarks) or None,
+            phase_steps=phase_steps, phase_shares=phase_shares,
+            llm_fallbacks=None if fallbacks is None else float(fallbacks.mean()),
+            fallback_share=None if fallbacks is None else float(np.mean(fallbacks > 0)),
         ))
     return out
 
@@ -99,14 +184,49 @@ def _categories(summaries: Sequence[RunSummary]) -> list[str]:
     return sorted({c for s in summaries for c in s.per_category}, key=_category_order)
 
 
+def _level(confidence: float) -> str:
+    """``0.95`` -> ``"95"``: the interval's name in headers and JSON keys (``ci95``)."""
+    return f"{100 * confidence:g}"
+
+
+def _dtg_text(x: float) -> str:
+    return f"{x:.2f}"
+
+
+def _interval_text(est: Estimate | None, fmt) -> str:
+    return "n/a" if est is None else f"{fmt(est.value)} [{fmt(est.lo)}, {fmt(est.hi)}]"
+
+
 def markdown_report(summaries: Sequence[RunSummary]) -> str:
-    """Three Markdown tables: main metrics, Success by category, failure breakdown."""
-    main = _table(
-        ["Agent", "Run", "N", "Success", "SPL", "SCA", "SEA", "DTG (m)", "Steps"],
-        [[s.agent, s.run, str(s.n), _pct(s.success), _pct(s.spl), _pct(s.sca), _pct(s.sea),
-          "n/a" if s.dtg is None else f"{s.dtg:.2f}", f"{s.steps:.1f}"] for s in summaries],
-        numeric_from=2,
-    )
+    """Markdown tables: main metrics with their intervals, where the steps go (when some row
+    has the step breakdown), Success by category, failure breakdown. The Benchmark and LLM
+    fallback columns appear when some row has them."""
+    with_benchmark = any(s.benchmark for s in summaries)
+    with_fallbacks = any(s.llm_fallbacks is not None for s in summaries)
+    lead = ["Agent", "Run", *(["Benchmark"] if with_benchmark else [])]
+    rows = []
+    for s in summaries:
+        row = [s.agent, s.run, *([s.benchmark or "-"] if with_benchmark else []), str(s.n),
+               *(_interval_text(s.estimate(m), _pct) for m in RATES), _interval_text(s.estimate("dtg"), _dtg_text),
+               f"{s.steps:.1f}"]
+        if with_fallbacks:
+            row += ["-", "-"] if s.llm_fallbacks is None else [f"{s.llm_fallbacks:.2f}", _pct(s.fallback_share)]
+        rows.append(row)
+    main = _table([*lead, "N", "Success", "SPL", "SCA", "SEA", "DTG (m)", "Steps",
+                   *(["LLM fallbacks", "Episodes with fallbacks"] if with_fallbacks else [])],
+                  rows, numeric_from=len(lead))
+    levels = sorted({_level(s.confidence) for s in summaries})
+    text = (f"## Results (percent, {' / '.join(levels)} % bootstrap interval over episodes in brackets; "
+            f"DTG in metres)\n\n{main}\n")
+    if any(s.phase_steps is not None for s in summaries):
+        steps = _table(
+            ["Agent", "Run", "Steps", *(p.capitalize() for p in STEP_PHASES)],
+            [[s.agent, s.run, f"{s.steps:.1f}",
+              *("-" if s.phase_steps is None else f"{s.phase_steps[p]:.1f} ({_pct(s.phase_shares[p])})"
+                for p in STEP_PHASES)] for s in summaries],
+            numeric_from=2,
+        )
+        text += f"## Where the steps go (mean steps per episode, percent of all steps in brackets)\n\n{steps}\n"
     cats = _categories(summaries)
     per_cat = _table(
         ["Agent", "Run", *cats],
@@ -119,16 +239,47 @@ def markdown_report(summaries: Sequence[RunSummary]) -> str:
         [[s.agent, s.run, *(_pct(s.failures[c]) for c in FAILURE_COLUMNS)] for s in summaries],
         numeric_from=2,
     )
-    return (f"## Results (percent; DTG in metres)\n\n{main}\n"
-            f"## Success by category (percent, episodes in brackets)\n\n{per_cat}\n"
+    return (f"{text}## Success by category (percent, episodes in brackets)\n\n{per_cat}\n"
             f"## Failures (percent of episodes)\n\n{fails}")
+
+
+def _shown(est: Estimate | None, metric: str) -> Estimate | None:
+    """``est`` of a METRICS entry in the units the tables show: percent for rates, metres for DTG."""
+    return est.scaled(100) if est is not None and metric in RATES else est
+
+
+def json_rows(summaries: Sequence[RunSummary]) -> list[dict]:
+    """One JSON-ready dict per row: ``agent``, ``run``, ``benchmark``, ``n``, ``steps`` and,
+    per METRICS entry, ``{"mean": m, "ci95": [lo, hi]}`` (rates in percent, DTG in metres;
+    None for a missing DTG; the key names the confidence level); ``steps_breakdown``:
+    phase -> ``{"mean": steps, "share": percent}`` and ``llm_fallbacks``:
+    ``{"mean": m, "episodes": percent with any}``, None where the records lack them."""
+    rows = []
+    for s in summaries:
+        row = {"agent": s.agent, "run": s.run, "benchmark": s.benchmark, "n": s.n, "steps": s.steps}
+        for metric in METRICS:
+            est = _shown(s.estimate(metric), metric)
+            row[metric] = None if est is None else {"mean": est.value, f"ci{_level(s.confidence)}": [est.lo, est.hi]}
+        row["steps_breakdown"] = None if s.phase_steps is None else {
+            p: {"mean": s.phase_steps[p], "share": 100 * s.phase_shares[p]} for p in STEP_PHASES}
+        row["llm_fallbacks"] = None if s.llm_fallbacks is None else {
+            "mean": s.llm_fallbacks, "episodes": 100 * s.fallback_share}
+        rows.append(row)
+    return rows
 
 
 def write_csv(summaries: Sequence[RunSummary], path: str | os.PathLike) -> Path:
     """The report's numbers as one CSV row per (agent, run): rates as fractions in [0, 1],
-    ``success_<category>`` / ``n_<category>`` per category, ``failure_<class>`` shares."""
+    first the columns of older reports (agent, run, n, the means, steps), then
+    ``benchmark``, each metric's interval as ``<metric>_lo`` / ``<metric>_hi``,
+    ``steps_<phase>`` mean steps and ``share_<phase>`` fractions of all steps,
+    ``llm_fallbacks`` (mean) and ``llm_fallback_episodes`` (share), ``success_<category>`` /
+    ``n_<category>`` per category, ``failure_<class>`` shares. Empty cells where a row has
+    no value."""
     cats = _categories(summaries)
-    header = ["agent", "run", "n", "success", "spl", "sca", "sea", "dtg_m", "steps",
+    names = [("dtg_m" if m == "dtg" else m) for m in METRICS]
+    header = ["agent", "run", "n", *names, "steps", "benchmark", *(f"{m}_{k}" for m in names for k in ("lo", "hi")),
+              *(f"{k}_{p}" for k in ("steps", "share") for p in STEP_PHASES), "llm_fallbacks", "llm_fallback_episodes",
               *(f"{k}_{c}" for c in cats for k in ("n", "success")), *(f"failure_{c}" for c in FAILURE_COLUMNS)]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -136,10 +287,136 @@ def write_csv(summaries: Sequence[RunSummary], path: str | os.PathLike) -> Path:
         w = csv.writer(f)
         w.writerow(header)
         for s in summaries:
+            estimates = [s.estimate(m) for m in METRICS]
+            means = ["" if e is None else e.value for e in estimates]
+            intervals = [x for e in estimates for x in (("", "") if e is None else (e.lo, e.hi))]
+            phases = [""] * (2 * len(STEP_PHASES)) if s.phase_steps is None else \
+                [*(s.phase_steps[p] for p in STEP_PHASES), *(s.phase_shares[p] for p in STEP_PHASES)]
+            fallbacks = ["", ""] if s.llm_fallbacks is None else [s.llm_fallbacks, s.fallback_share]
             per_cat = []
             for c in cats:
                 n, rate = s.per_category.get(c, (0, None))
                 per_cat += [n, "" if rate is None else rate]
-            w.writerow([s.agent, s.run, s.n, s.success, s.spl, s.sca, s.sea, "" if s.dtg is None else s.dtg,
-                        s.steps, *per_cat, *(s.failures[c] for c in FAILURE_COLUMNS)])
+            w.writerow([s.agent, s.run, s.n, *means, s.steps, s.benchmark or "", *intervals, *phases, *fallbacks,
+                        *per_cat, *(s.failures[c] for c in FAILURE_COLUMNS)])
     return path
+
+
+@dataclass(frozen=True)
+class Side:
+    """One side of a comparison: the file, and the agent and run taken from it."""
+
+    path: str
+    agent: str
+    run: str
+    n: int  # episodes of that run in the file
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """B - A on the episodes both runs hold (same scene, episode id and episode content).
+
+    ``only_a`` / ``only_b``: episodes of one side left out; ``differing``: ids both sides
+    hold whose episodes differ (another episode file or sampling seed), also left out.
+    ``diffs``: METRICS entry -> mean per-episode difference B - A with its paired
+    bootstrap interval (rates as fractions, DTG in metres over the ``n_dtg`` pairs where
+    both ends had a distance; no ``dtg`` entry when there is none). ``wins_a`` /
+    ``wins_b`` / ``ties``: episodes by SPL."""
+
+    a: Side
+    b: Side
+    n: int
+    only_a: int
+    only_b: int
+    differing: int
+    diffs: dict[str, Estimate]
+    n_dtg: int
+    wins_a: int
+    wins_b: int
+    ties: int
+    confidence: float = CONFIDENCE
+
+
+def select_run(records: Sequence[dict], path: str | os.PathLike, run: str | None, flag: str) -> list[dict]:
+    """The records of one run of a file: ``run`` if given, else the file's only run.
+    InputError naming the file and its runs when ``run`` is not there, or when the file
+    holds several and none was picked (``flag``: the option that picks one)."""
+    groups = group_rows(records)
+    runs = ", ".join(f"{r} ({agent}, {len(rs)} episodes)" for (agent, r), rs in groups.items())
+    if run is None:
+        if len(groups) > 1:
+            raise InputError(f"{path} holds {len(groups)} runs: {runs}; pick one with {flag} RUN")
+        return next(iter(groups.values()))
+    picked = [r for r in records if r["run"] == run]
+    if not picked:
+        raise InputError(f"{path} holds no run {run!r}; its runs: {runs}")
+    return picked
+
+
+def compare(a: Sequence[dict], b: Sequence[dict], *, path_a: str = "A", path_b: str = "B",
+            confidence: float = CONFIDENCE, n_resamples: int = N_RESAMPLES, seed: int = SEED) -> Comparison:
+    """Paired comparison of two runs' records (each one run, as :func:`select_run` gives).
+
+    Episodes pair by (scene_id, episode_id) when their episode digests agree too: the same
+    id with another digest is another episode (ids repeat across episode files and
+    sampling seeds), so such pairs are left out and counted. InputError when no episode
+    pairs."""
+    by_id_a = {(r["scene_id"], r["episode_id"]): r for r in a}
+    by_id_b = {(r["scene_id"], r["episode_id"]): r for r in b}
+    common = [k for k in by_id_a if k in by_id_b]
+    pairs = [(by_id_a[k], by_id_b[k]) for k in common if by_id_a[k]["episode_digest"] == by_id_b[k]["episode_digest"]]
+    sides = [Side(str(path), rs[0]["agent"], rs[0]["run"], len(rs)) for path, rs in ((path_a, a), (path_b, b))]
+    if not pairs:
+        why = f": the {len(common)} ids they share are different episodes" if common else ""
+        raise InputError(f"{path_a} (run {sides[0].run}) and {path_b} (run {sides[1].run}) hold no episode in "
+                         f"common{why}")
+    diffs = {}
+    for metric in METRICS:
+        both = [(ra[metric], rb[metric]) for ra, rb in pairs if ra[metric] is not None and rb[metric] is not None]
+        if both:
+            va, vb = np.array(both, dtype=float).T
+            diffs[metric] = difference_interval(va, vb, confidence=confidence, n_resamples=n_resamples, seed=seed)
+    spl = np.array([(ra["spl"], rb["spl"]) for ra, rb in pairs], dtype=float)
+    # SPL is computed by the same formula on both sides; differences below 1e-9 are rounding.
+    delta = np.where(np.abs(spl[:, 1] - spl[:, 0]) <= 1e-9, 0.0, spl[:, 1] - spl[:, 0])
+    n_dtg = sum(ra["dtg"] is not None and rb["dtg"] is not None for ra, rb in pairs)
+    return Comparison(sides[0], sides[1], len(pairs), only_a=len(by_id_a) - len(common),
+                      only_b=len(by_id_b) - len(common), differing=len(common) - len(pairs), diffs=diffs, n_dtg=n_dtg,
+                      wins_a=int(np.sum(delta < 0)), wins_b=int(np.sum(delta > 0)), ties=int(np.sum(delta == 0)),
+                      confidence=confidence)
+
+
+def compare_json(c: Comparison) -> dict:
+    """The comparison as one JSON-ready dict: ``n``, ``left_out`` (``a``, ``b``,
+    ``differing``), ``a`` / ``b`` (file, agent, run, episodes), per METRICS entry
+    ``{"diff": d, "ci95": [lo, hi]}`` (rates in percent points, DTG in metres with its own
+    ``n``; None without pairs), ``wins`` (``a``, ``b``, ``ties`` by SPL)."""
+    out = {"n": c.n, "left_out": {"a": c.only_a, "b": c.only_b, "differing": c.differing},
+           "a": asdict(c.a), "b": asdict(c.b)}
+    for metric in METRICS:
+        est = _shown(c.diffs.get(metric), metric)
+        out[metric] = None if est is None else {"diff": est.value, f"ci{_level(c.confidence)}": [est.lo, est.hi]}
+    if out["dtg"] is not None:
+        out["dtg"]["n"] = c.n_dtg
+    out["wins"] = {"a": c.wins_a, "b": c.wins_b, "ties": c.ties}
+    return out
+
+
+def compare_text(c: Comparison) -> str:
+    """The comparison for reading: both sides, what was left out, a Markdown table of the
+    differences B - A with their intervals, and SPL wins."""
+    lines = [f"A: {c.a.path}: {c.a.agent}, run {c.a.run}, {c.a.n} episodes",
+             f"B: {c.b.path}: {c.b.agent}, run {c.b.run}, {c.b.n} episodes",
+             f"{c.n} episodes in both; left out: {c.only_a} only in A, {c.only_b} only in B"
+             + (f", {c.differing} with the same id but a different episode" if c.differing else ""), ""]
+    rows = []
+    for metric, name in (("success", "Success"), ("spl", "SPL"), ("sca", "SCA"), ("sea", "SEA"), ("dtg", "DTG (m)")):
+        est = _shown(c.diffs.get(metric), metric)
+        if est is not None:
+            spec = "+.1f" if metric in RATES else "+.2f"
+            note = f" ({c.n_dtg} episodes with a distance at both ends)" if metric == "dtg" and c.n_dtg < c.n else ""
+            rows.append([name, format(est.value, spec), f"[{est.lo:{spec}}, {est.hi:{spec}}]{note}"])
+    table = _table(["Metric", "B - A", f"{_level(c.confidence)} % paired interval"], rows, numeric_from=1)
+    return ("\n".join(lines) + "\nMean per-episode difference B - A (percent points; DTG in metres, lower is "
+            f"better), paired bootstrap over episodes:\n\n{table}\n"
+            f"SPL per episode: B better in {c.wins_b}, A better in {c.wins_a}, tied in {c.ties}\n")

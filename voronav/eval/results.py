@@ -1,5 +1,12 @@
 """RESULTS.jsonl: one JSON object per finished episode, appended as each finishes.
 
+One writer at a time: :class:`ResultsWriter` holds an exclusive lock (``flock`` on the
+sidecar file ``RESULTS.jsonl.lock``, which names the holder's pid and host) for as long as
+it is open, so two runs on one file never both run and record the same episode; the second
+says which process holds the file, or waits for it. Only the evaluating parent process
+writes (worker processes and Ray actors send their results to it), so this holds for every
+backend. The kernel drops the lock when its holder dies, even by kill -9.
+
 Each line is written with one ``write`` call, then flushed and fsync'd, so a crash or a
 kill loses at most the episode being written. A last line cut off mid-write is detected
 when the file is read (ignored, with a :class:`TruncatedResultsWarning`) and cut off the
@@ -14,9 +21,12 @@ confused. When a key occurs more than once (an errored episode re-run), the last
 
 from __future__ import annotations
 
+import datetime
+import fcntl
 import json
 import math
 import os
+import socket
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
@@ -62,6 +72,71 @@ class ResultsFileError(InputError):
 
 class TruncatedResultsWarning(UserWarning):
     """The last line of a results file was cut off mid-write and is ignored."""
+
+
+class ResultsFileLocked(RuntimeError):
+    """Another process is writing this results file (the message names it)."""
+
+
+class ResultsLock:
+    """Exclusive lock of the results file ``path``: ``flock`` on ``<path>.lock``, which holds
+    the holder's pid, host and start time (for the message a second run prints).
+
+    ``wait``: block until the holder is done instead of raising ResultsFileLocked; a
+    warning says whom it waits for. The lock file is removed on release; a waiter that
+    then holds a lock on the removed file notices (the path's inode changed) and locks anew.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, wait: bool = False):
+        self.path = Path(str(path) + ".lock")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fd = self._acquire(Path(path), wait)
+        os.ftruncate(self._fd, 0)
+        os.write(self._fd, json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                                       "started": datetime.datetime.now().isoformat(timespec="seconds")}).encode())
+
+    def _acquire(self, results: Path, wait: bool) -> int:
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    holder = f"{results} is being written by another run ({self._holder(fd)})"
+                    if not wait:
+                        raise ResultsFileLocked(f"{holder}; wait for it to finish, or pass --wait") from None
+                    warnings.warn(f"{holder}; waiting for it to finish", stacklevel=3)
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                if self._is_current(fd):
+                    return fd
+            except BaseException:
+                os.close(fd)
+                raise
+            os.close(fd)  # we locked a lock file its holder removed on release: lock the new one
+
+    def _is_current(self, fd: int) -> bool:
+        try:
+            return os.stat(self.path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            return False
+
+    @staticmethod
+    def _holder(fd: int) -> str:
+        """``pid N on HOST since TIME`` from the lock file (written just after locking)."""
+        try:
+            info = json.loads(os.pread(fd, 4096, 0) or b"{}")
+            return f"pid {int(info['pid'])} on {info['host']} since {info['started']}"
+        except (OSError, ValueError, KeyError, TypeError):
+            return "a process that has not yet written its pid"
+
+    def release(self) -> None:
+        if self._fd < 0:
+            return
+        try:
+            self.path.unlink(missing_ok=True)  # while still locked: no one else holds this path's lock
+        finally:
+            os.close(self._fd)
+            self._fd = -1
 
 
 def result_key(record: dict) -> tuple[str, str, str, str]:
@@ -147,18 +222,30 @@ def _json_safe(value):
 
 
 class ResultsWriter:
-    """Appends episode results to a RESULTS.jsonl, one durable line each.
+    """Appends episode results to a RESULTS.jsonl, one durable line each, holding the file's
+    :class:`ResultsLock` while open (``wait``: see there; without it a second writer raises
+    ResultsFileLocked).
 
-    Opening it first repairs the file's end: a cut-off last line is removed (with a
-    TruncatedResultsWarning), a complete last line missing its newline gets one.
+    Opening it repairs the end of an existing file: a cut-off last line is removed (with a
+    TruncatedResultsWarning), a complete last line missing its newline gets one. A missing
+    file is created at the first write, so a run that records nothing leaves none behind.
     Use as a context manager.
     """
 
-    def __init__(self, path: str | os.PathLike):
+    def __init__(self, path: str | os.PathLike, *, wait: bool = False):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._lock = ResultsLock(self.path, wait=wait)
+        self._file = None
+        try:
+            if self.path.exists():
+                self._open()
+                self._repair_tail()
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self) -> None:
         self._file = open(self.path, "a+b")
-        self._repair_tail()
 
     def _repair_tail(self) -> None:
         f = self._file
@@ -192,11 +279,16 @@ class ResultsWriter:
         """Append one result (checked against the required fields) and make it durable."""
         record = check_record(_json_safe(record), f"result for episode {record.get('episode_id')!r}")
         line = json.dumps(record, allow_nan=False) + "\n"
+        if self._file is None:
+            self._open()
         self._file.write(line.encode())
         self._sync()
 
     def close(self) -> None:
-        self._file.close()
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        self._lock.release()
 
     def __enter__(self) -> ResultsWriter:
         return self

@@ -18,7 +18,10 @@ and depth); at the end it checks whether the places the agent took for the targe
 (``AgentStats.target_world_xz``) lie near a true goal object's footprint
 (:func:`detection_correct`). :func:`voronav.eval.metrics.failure_class` turns these into
 "detection", "planning" or "exploration". An exception inside an episode (agent bug) is
-recorded with failure "error" and its message in ``error``; the evaluation goes on.
+recorded with failure "error" and its message in ``error``; the evaluation goes on. A
+:class:`voronav.errors.FatalError` (an LLM endpoint that answers nothing) is not an episode
+failure: every later episode would meet it too, so :func:`evaluate` stops at once; the
+episode it interrupted is not recorded, and the same call resumes once the cause is fixed.
 """
 
 from __future__ import annotations
@@ -41,25 +44,28 @@ import numpy as np
 from matplotlib.path import Path as MplPath
 
 from voronav.config import to_dict
-from voronav.errors import InputError
+from voronav.errors import FatalError, InputError
 from voronav.eval import parallel
+from voronav.eval.benchmarks import DEFAULT_BENCHMARK
 from voronav.eval.metrics import EvalConfig, MetricConfig, failure_class, sca, sea, spl
 from voronav.eval.results import ResultsWriter, latest_by_key, read_results, result_key
 from voronav.planning.agent_api import Agent, AgentStats
 from voronav.sim.categories import GOAL_CATEGORIES
-from voronav.sim.env import ObjectNavEnv
+from voronav.sim.env import ObjectNavEnv, frames_at
 from voronav.sim.episodes import Episode, GoalDistanceCache, load_episodes, sample_episodes
 from voronav.sim.house import House, HouseObject
+from voronav.sim.renderer import PixelGrid
 from voronav.sim.sources import load_houses
 
 if TYPE_CHECKING:
     from voronav.settings import Settings
 
-DEFAULT_HOUSES = "generated:10:0"  # the embedded default benchmark (with 2 episodes per house)
-DEFAULT_PER_HOUSE = 2
+DEFAULT_HOUSES = DEFAULT_BENCHMARK.houses  # the embedded default benchmark (voronav.eval.benchmarks)
+DEFAULT_PER_HOUSE = DEFAULT_BENCHMARK.per_house
 DEFAULT_AGENT = "voronav"
 
 AgentFactory = Callable[["Settings"], Agent]  # episodes are seeded through Agent.reset
+_ABORT = "abort"  # key of the item EpisodeRunner.run_house yields instead of a result on a FatalError
 # Called after each episode in the worker with (env, agent, result), e.g. to save pictures.
 EpisodeCallback = Callable[[ObjectNavEnv, Agent, dict], None]
 
@@ -82,14 +88,30 @@ def episode_digest(episode: Episode) -> str:
     return _digest(json.dumps(episode.to_dict(), sort_keys=True)).hex()[:12]
 
 
-def run_id(agent: str, settings: Settings, seed: int) -> str:
-    """12 hex digits identifying a run: agent name, every setting that can change results, and
-    the seed. Output-only settings (frame recording for videos, the LLM cache's location) are
-    left out, so adding ``--save-video`` or moving the cache still resumes the same run."""
+def episode_set_digest(episodes: Sequence[Episode]) -> str:
+    """12 hex digits identifying a set of episodes (their scenes, ids and contents; order and
+    repeats do not matter). Take it over the whole set, before ``--limit``, so a run that
+    grows from ``--limit 5`` to all episodes stays one run."""
+    keys = sorted({f"{ep.scene_id}\0{ep.episode_id}\0{episode_digest(ep)}" for ep in episodes})
+    return _digest("\n".join(keys)).hex()[:12]
+
+
+def run_id(agent: str, settings: Settings, seed: int, benchmark: str = "", episode_set: str = "") -> str:
+    """12 hex digits identifying a run: agent name, every setting that can change results, the
+    seed, the benchmark id (``large-v1``; "" outside any benchmark) and the digest of the
+    episode set (:func:`episode_set_digest`, which covers the houses through the episodes'
+    scenes, starts and distances; "" when not given). Output-only settings (frame recording
+    for videos, the LLM cache's location) are left out, so adding ``--save-video`` or moving
+    the cache still resumes the same run."""
     fields = to_dict(settings)
     fields["agent"]["navigator"].pop("record_frames", None)
     fields["reasoning"].pop("cache_path", None)
-    blob = json.dumps({"agent": agent, "seed": int(seed), "settings": fields}, sort_keys=True, default=str)
+    payload = {"agent": agent, "seed": int(seed), "settings": fields}
+    if benchmark:  # only then, so runs outside any benchmark keep their ids
+        payload["benchmark"] = benchmark
+    if episode_set:  # likewise: callers that name no episode set keep their ids
+        payload["episodes"] = episode_set
+    blob = json.dumps(payload, sort_keys=True, default=str)
     return _digest(blob).hex()[:12]
 
 
@@ -104,13 +126,18 @@ def default_agent() -> str:
 
 def load_agent_factory(name: str) -> AgentFactory:
     """Factory ``settings -> Agent`` of an agent name: one of
-    ``voronav.planning.agents.AGENT_NAMES``, or ``MODULE:ATTR`` naming any importable factory."""
+    ``voronav.planning.agents.AGENT_NAMES``, or ``MODULE:ATTR`` naming any importable callable
+    (whether it returns an agent is checked when it is called, :meth:`EpisodeRunner.make_agent`)."""
     if ":" in name:
         module, _, attr = name.partition(":")
         try:
-            return getattr(importlib.import_module(module), attr)
+            factory = getattr(importlib.import_module(module), attr)
         except (ImportError, AttributeError) as exc:
             raise InputError(f"agent {name!r}: cannot import {attr!r} from module {module!r} ({exc})") from None
+        if not callable(factory):
+            raise InputError(f"agent {name!r}: {module}.{attr} is a {type(factory).__name__}, not a factory "
+                             "(a callable settings -> Agent)")
+        return factory
     try:
         from voronav.planning.agents import AGENT_NAMES, make_agent
     except ImportError as exc:
@@ -137,13 +164,19 @@ def goal_instance_ids(env: ObjectNavEnv, category: str) -> np.ndarray:
     return np.array([k + 1 for k, t in enumerate(env.mesh.object_types) if t in types], dtype=np.int32)
 
 
+def sighting_pixels(width: int, config: EvalConfig) -> PixelGrid:
+    """The pixels :func:`target_visible` reads in frames ``width`` pixels wide: every k-th of
+    each row and column, k such that about ``seen_width_px`` columns remain."""
+    return PixelGrid(max(1, width // config.seen_width_px))
+
+
 def target_visible(instance: np.ndarray, depth: np.ndarray, goal_ids: np.ndarray, config: EvalConfig) -> bool:
     """Whether a goal object is in view: ``instance`` (H, W) int ids, ``depth`` (H, W) or
     (H, W, 1) metres (0 = no reading), ``goal_ids`` (K,) the goal instance ids. See
     :class:`EvalConfig` for the thresholds."""
     if goal_ids.size == 0:
         return False
-    stride = max(1, instance.shape[1] // config.seen_width_px)
+    stride = sighting_pixels(instance.shape[1], config).stride
     ids = instance[::stride, ::stride]
     d = depth.reshape(instance.shape)[::stride, ::stride]
     hit = np.isin(ids, goal_ids) & (d > 0) & (d <= config.seen_max_depth_m)
@@ -177,6 +210,18 @@ def detection_correct(points: Sequence[tuple[float, float]], objects: Sequence[H
     return bool(np.mean(d <= radius_m) >= 0.5)
 
 
+def agent_pixels(settings: Settings) -> tuple[PixelGrid, ...] | None:
+    """The pixels an agent reads in every frame, the only ones the env casts each step: those
+    its semantic map keeps (one per k x k block for ``agent.map.downscale`` k, as
+    SemanticMap.update subsamples). Everything else, agents and the harness ask for through
+    :func:`voronav.sim.env.frames_at`. None (every pixel, every step) while the RGB frames
+    are recorded for a video."""
+    if settings.agent.navigator.record_frames:
+        return None
+    k = settings.agent.map.downscale
+    return (PixelGrid(k, k // 2),)
+
+
 # --- one episode --------------------------------------------------------------------------------
 
 
@@ -200,7 +245,8 @@ def run_episode(
 ) -> dict:
     """Run ``episode`` in ``env`` until the agent stops or the step limit; return its result
     (the RESULTS.jsonl record). An exception from the agent or the env ends the episode as
-    failed, with ``failure`` "error" and the exception in ``error`` and ``traceback``."""
+    failed, with ``failure`` "error" and the exception in ``error`` and ``traceback``; a
+    FatalError is raised instead (it is no fault of this episode)."""
     config = config or EvalConfig()
     started = time.perf_counter()
     goal_ids = goal_instance_ids(env, episode.object_category)
@@ -213,11 +259,15 @@ def run_episode(
         obs, info = env.reset(options={"episode": episode})
         terminated = truncated = False
         while True:
-            if seen_step < 0 and target_visible(obs["instance"], obs["depth"], goal_ids, config):
-                seen_step = info["steps"]
+            if seen_step < 0 and goal_ids.size:  # without goal objects there is nothing to look for
+                view = frames_at(obs, sighting_pixels(obs["instance"].shape[1], config))
+                if target_visible(view["instance"], view["depth"], goal_ids, config):
+                    seen_step = info["steps"]
             if terminated or truncated:
                 break
             obs, _, terminated, truncated, info = env.step(agent.act(obs))
+    except FatalError:
+        raise
     except Exception as exc:  # an agent bug must not end the whole evaluation
         error, tb = _error_text(exc), traceback.format_exc()
     try:
@@ -268,8 +318,15 @@ def _record(
         "seen_step": seen_step,
         "failure": "error" if error else failure_class(success, stats.target_detected, seen_step >= 0, correct),
         "decisions": int(stats.decisions),
+        # where the steps went (voronav.planning.navigator); they add up to steps, the final Stop aside
+        "steps_lookaround": int(stats.steps_lookaround),
+        "steps_travel": int(stats.steps_travel),
+        "steps_approach": int(stats.steps_approach),
+        "steps_recovery": int(stats.steps_recovery),
         "llm_calls": int(stats.llm_calls),
         "llm_tokens": int(stats.llm_tokens),
+        # decisions where the scorer fell back instead of using a model answer (never hidden)
+        "llm_fallbacks": int(stats.llm_fallbacks),
         "error": error,
         "wall_time_s": wall_time_s,
     }
@@ -285,40 +342,61 @@ def _record(
 class EpisodeRunner:
     """Everything a worker needs to run episodes (picklable: sent to worker processes and Ray
     actors). ``factory`` overrides the agent registry (``agent`` is then only its name in the
-    results); ``on_episode`` is called in the worker after each episode."""
+    results); ``on_episode`` is called in the worker after each episode; ``benchmark`` is the
+    benchmark id written into each record ("" outside any benchmark); ``episode_set`` the
+    :func:`episode_set_digest` of the whole set the run draws from (both go into the run id)."""
 
     agent: str
     settings: Settings
     seed: int = 0
     factory: AgentFactory | None = None
     on_episode: EpisodeCallback | None = None
+    benchmark: str = ""
+    episode_set: str = ""
     run: str = field(init=False)
 
     def __post_init__(self) -> None:
-        self.run = run_id(self.agent, self.settings, self.seed)
+        self.run = run_id(self.agent, self.settings, self.seed, self.benchmark, self.episode_set)
 
     def make_agent(self) -> Agent:
-        """One agent for all episodes of a worker."""
+        """One agent for all episodes of a worker; InputError when the factory gives no agent."""
         factory = self.factory or load_agent_factory(self.agent)
-        return factory(self.settings)
+        agent = factory(self.settings)
+        missing = [m for m in ("reset", "act", "stats") if not callable(getattr(agent, m, None))]
+        if missing:
+            raise InputError(f"agent {self.agent!r}: the factory returned a {type(agent).__name__}, not an agent "
+                             f"(it lacks {', '.join(missing)}); expected a callable settings -> Agent "
+                             "(see voronav.planning.agent_api)")
+        return agent
 
     def run_house(self, house: House, episodes: Sequence[Episode], agent: Agent) -> Iterator[dict]:
-        """Results of ``episodes`` (all in ``house``), one env for all of them, yielded as each ends."""
+        """Results of ``episodes`` (all in ``house``), one env for all of them, yielded as each ends.
+        A FatalError ends the chunk with one ``{"abort": message}`` item instead of a result: it
+        travels back to :func:`evaluate` through every backend like a result does, and there
+        stops the evaluation."""
         try:
-            env = ObjectNavEnv(house, self.settings.env, goal_cache=GoalDistanceCache(self.settings.episodes))
+            env = ObjectNavEnv(house, self.settings.env, goal_cache=GoalDistanceCache(self.settings.episodes),
+                               pixels=agent_pixels(self.settings))
         except Exception as exc:  # a house that cannot be built fails its episodes, not the evaluation
             error = f"building the env of house {house.id!r} failed: {_error_text(exc)}"
             tb = traceback.format_exc()
             for ep in episodes:
-                yield _record(ep, self.agent, self.run, self.seed, self.settings.eval.metrics, None, AgentStats(),
-                              -1, None, error, tb, 0.0)
+                record = _record(ep, self.agent, self.run, self.seed, self.settings.eval.metrics, None, AgentStats(),
+                                 -1, None, error, tb, 0.0)
+                record["benchmark"] = self.benchmark
+                yield record
             return
         for ep in episodes:
-            record = run_episode(env, agent, ep, agent_name=self.agent, run=self.run, seed=self.seed,
-                                 config=self.settings.eval)
+            try:
+                record = run_episode(env, agent, ep, agent_name=self.agent, run=self.run, seed=self.seed,
+                                     config=self.settings.eval)
+            except FatalError as exc:
+                yield {_ABORT: str(exc)}
+                return
             stats = agent.stats()
             record["llm_cost_usd"] = self.settings.reasoning.cost_usd(
                 getattr(stats, "llm_prompt_tokens", 0), getattr(stats, "llm_completion_tokens", 0))
+            record["benchmark"] = self.benchmark
             if self.on_episode is not None:
                 try:
                     self.on_episode(env, agent, record)
@@ -330,7 +408,9 @@ class EpisodeRunner:
 @dataclass(frozen=True)
 class EvalSummary:
     """What :func:`evaluate` did: episodes asked for, already in the file, run now, failed with
-    an error now; Success and SPL means (0..1) over all asked-for episodes of this run."""
+    an error now; Success and SPL means (0..1) over all asked-for episodes of this run;
+    ``failed``: asked-for episodes whose result (earlier or now) is an error, the first of
+    those errors in ``first_error``."""
 
     out: Path
     run: str
@@ -340,6 +420,8 @@ class EvalSummary:
     errors: int
     success: float
     spl: float
+    failed: int = 0
+    first_error: str = ""
 
 
 def load_benchmark(
@@ -353,14 +435,27 @@ def load_benchmark(
 ) -> tuple[list[House], list[Episode]]:
     """Houses (``houses`` spec, default :data:`DEFAULT_HOUSES`) and the episodes to run: from the
     ``episodes`` file, else ``per_house`` sampled in each house with ``episode_seed``; the
-    first ``limit`` of them when given."""
+    first ``limit`` of them when given. InputError, with the reason, when there are no
+    houses or no episodes (before ``limit``)."""
     if limit is not None and limit < 0:
         raise InputError(f"--limit must be >= 0, got {limit}")
-    house_list = load_houses(houses or DEFAULT_HOUSES, settings.generator)
+    spec = houses or DEFAULT_HOUSES
+    house_list = load_houses(spec, settings.generator)
+    if not house_list:
+        raise InputError(f"{spec}: no houses, so no episodes to run")
     if episodes is not None:
         dataset = load_episodes(episodes, house_list)
+        if not dataset.episodes:
+            raise InputError(f"{episodes}: the episode file holds no episodes")
     else:
         dataset = sample_episodes(house_list, per_house, episode_seed, settings.episodes)
+        if not dataset.episodes:
+            skipped = sorted({a for h in house_list for a in h.skipped_assets})
+            reason = "--per-house is 0" if not per_house else (
+                "no goal object is reachable from a start between episodes.min_geodesic_m="
+                f"{settings.episodes.min_geodesic_m:g} and max_geodesic_m={settings.episodes.max_geodesic_m:g}"
+                + (f" (objects skipped for unknown assets: {', '.join(skipped[:5])})" if skipped else ""))
+            raise InputError(f"{spec}: no episodes in its {len(house_list)} house(s): {reason}")
     eps = list(dataset.episodes)
     return house_list, eps if limit is None else eps[:limit]
 
@@ -392,6 +487,7 @@ def evaluate(
     ray_address: str | None = None,
     retry_errors: bool = False,
     progress: bool = True,
+    wait: bool = False,
 ) -> EvalSummary:
     """Run every episode of ``episodes`` not yet in ``out`` for this run and append its result
     to ``out`` as it finishes.
@@ -399,14 +495,17 @@ def evaluate(
     ``workers``: processes (default 1, which runs in this process); ``ray_address``: run on
     Ray instead (``"local"`` starts a local Ray) with ``workers`` actors (default one per
     cluster CPU).
-    ``retry_errors``: run again episodes whose earlier result is an error. On an interrupt
-    (Ctrl-C) the results so far stay in the file and the same call resumes."""
+    ``retry_errors``: run again episodes whose earlier result is an error. ``wait``: when
+    another process writes ``out``, wait for it (else ResultsFileLocked); the episodes it
+    recorded are then skipped. On an interrupt (Ctrl-C) or a FatalError (raised, e.g. a dead
+    LLM endpoint) the results so far stay in the file and the same call resumes."""
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
     if runner.factory is None:
         load_agent_factory(runner.agent)  # a bad agent name fails here, before any worker starts
     out = Path(out)
-    with ResultsWriter(out) as writer:  # opened first: it repairs a cut-off last line
+    # Opened (and locked) first: it repairs a cut-off last line, and what is done is read under the lock.
+    with ResultsWriter(out, wait=wait) as writer:
         previous = latest_by_key(r for r in read_results(out, missing_ok=True) if r["run"] == runner.run)
         done = {result_key(r): r for r in previous if not (retry_errors and r["error"])}
         wanted: dict[tuple, Episode] = {}
@@ -427,6 +526,8 @@ def evaluate(
         with tqdm(total=len(todo), desc=runner.agent, unit="ep", disable=not progress or not todo) as bar:
             try:
                 for record in stream:
+                    if _ABORT in record:
+                        raise FatalError(record[_ABORT])
                     writer.write(record)
                     new.append(record)
                     if record["error"]:
@@ -438,5 +539,6 @@ def evaluate(
             finally:
                 stream.close()
     sr, mean_spl = _means(finished + new)
+    failed = [r["error"] for r in finished + new if r["error"]]
     return EvalSummary(out, runner.run, len(wanted), len(finished), len(new),
-                       sum(1 for r in new if r["error"]), sr, mean_spl)
+                       sum(1 for r in new if r["error"]), sr, mean_spl, len(failed), failed[0] if failed else "")

@@ -12,7 +12,8 @@ import numpy as np
 from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
 
-_EIGHT = np.ones((3, 3), dtype=bool)
+from voronav.geometry.masks import EIGHT
+
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
@@ -25,7 +26,7 @@ class Surroundings:
     @staticmethod
     def build(free: np.ndarray, frontier: np.ndarray) -> Surroundings:
         """From free space and frontier masks (h, w) bool."""
-        border = ndi.binary_dilation(free, structure=_EIGHT) & ~free
+        border = ndi.binary_dilation(free, structure=EIGHT) & ~free
         b, f = np.argwhere(border), np.argwhere(frontier)
         return Surroundings(cKDTree(b) if len(b) else None, cKDTree(f) if len(f) else None)
 

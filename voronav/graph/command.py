@@ -51,7 +51,8 @@ def rvg_command(map_path: str | Path, agent_rc: tuple[int, int], cell_m: float =
                 out: str | Path | None = None) -> dict:
     """Extract the RVG of the map file with the agent at ``agent_rc`` (row, col) and default
     thresholds; write the picture to ``out`` (PNG) if given. Returns ``rvg_to_dict`` plus
-    ``map``, ``shape``, ``cell_m`` and ``picture``."""
+    ``map``, ``shape``, ``cell_m`` and ``picture``. InputError when the agent cell lies
+    outside the map, or too far from its free space for the graph to reach it."""
     occ = load_occupancy(map_path)
     if not (cell_m > 0 and np.isfinite(cell_m)):
         raise InputError(f"cell size must be a positive number of metres, got {cell_m!r}")
@@ -59,7 +60,13 @@ def rvg_command(map_path: str | Path, agent_rc: tuple[int, int], cell_m: float =
     if not (0 <= row < occ.shape[0] and 0 <= col < occ.shape[1]):
         raise InputError(f"agent cell ({row}, {col}) lies outside the map {map_path} of shape {occ.shape}")
     explored, obstacle = masks(occ)
-    rvg = extract_rvg(explored, obstacle, (row, col), RVGConfig(cell_m=cell_m))
+    config = RVGConfig(cell_m=cell_m)
+    rvg = extract_rvg(explored, obstacle, (row, col), config)
+    if rvg.agent_rc is None:  # an empty graph would look like a map without free space
+        what = {0: "unexplored (0)", 1: "free (1)", 2: "an obstacle (2)"}[int(occ[row, col])]
+        raise InputError(f"agent cell ({row}, {col}) of {map_path} is {what}, and the RVG's free space holds no "
+                         f"cell within agent_snap_m = {config.agent_snap_m} m of it: no graph around the agent; "
+                         "give a cell in or next to the free space (1)")
     picture = None
     if out is not None:
         from voronav.viz.rvg_plot import save_rvg_picture  # matplotlib only when a picture is asked for

@@ -18,6 +18,9 @@ class RVGConfig:
     """
 
     cell_m: float = 0.05  # size of one map cell
+    # The graph is built on the space the robot's centre can occupy: obstacles grown by its
+    # radius (LoCoBot, 0.18 m), so no path runs through a gap the robot cannot pass.
+    agent_radius_m: float = 0.18
     work_cell_m: float = 0.1  # the graph is computed on cells about this big (a whole multiple of cell_m)
     crop_margin_m: float = 0.25  # margin around the explored bounding box worked on
     hole_area_m2: float = 0.05  # holes (unexplored or obstacle specks) smaller than this inside free space are filled
@@ -34,7 +37,7 @@ class RVGConfig:
         if not (self.cell_m > 0 and math.isfinite(self.cell_m)):
             raise ValueError(f"RVGConfig.cell_m: expected a positive cell size in metres, got {self.cell_m!r}")
         for name in (
-            "work_cell_m", "crop_margin_m", "hole_area_m2", "smooth_radius_m", "min_component_m2", "agent_snap_m",
+            "agent_radius_m", "work_cell_m", "crop_margin_m", "hole_area_m2", "smooth_radius_m", "min_component_m2", "agent_snap_m",
             "merge_dist_m", "prune_length_m", "frontier_dist_m", "min_frontier_m", "min_unexplored_m2",
         ):
             value = getattr(self, name)

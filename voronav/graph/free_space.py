@@ -22,9 +22,9 @@ import numpy as np
 from scipy import ndimage as ndi
 from skimage.morphology import disk, remove_small_holes
 
+from voronav.geometry.masks import EIGHT
 from voronav.graph.config import RVGConfig
 
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -147,7 +147,7 @@ def _large_parts(mask: np.ndarray, min_cells: int, border_is_large: bool = False
     with ``border_is_large``, touching the array's border: they go on outside it)."""
     if min_cells <= 1 or not mask.any():
         return mask
-    labels, _ = ndi.label(mask, structure=_EIGHT)
+    labels, _ = ndi.label(mask, structure=EIGHT)
     sizes = _sizes(labels)
     if border_is_large:
         edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
@@ -161,5 +161,5 @@ def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray, co
     not count), and in frontier fragments at least ``min_frontier_m`` long."""
     unexplored = _large_parts(~explored & ~obstacle & ~region, config.area_cells(config.min_unexplored_m2),
                               border_is_large=True)
-    frontier = ndi.binary_dilation(region, structure=_EIGHT) & unexplored
+    frontier = ndi.binary_dilation(region, structure=EIGHT) & unexplored
     return _large_parts(frontier, int(round(config.cells(config.min_frontier_m))))

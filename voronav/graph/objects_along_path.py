@@ -16,8 +16,8 @@ import numpy as np
 from scipy import ndimage as ndi
 
 from voronav.geometry.grid import GridFrame
+from voronav.geometry.masks import EIGHT
 
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def objects_along_path(path: np.ndarray, category_maps: np.ndarray, names: Seque
         channel = category_maps[k]
         rows, cols = np.flatnonzero(channel.any(axis=1)), np.flatnonzero(channel.any(axis=0))
         br, bc = rows[0], cols[0]
-        labels, _ = ndi.label(channel[br : rows[-1] + 1, bc : cols[-1] + 1], structure=_EIGHT)
+        labels, _ = ndi.label(channel[br : rows[-1] + 1, bc : cols[-1] + 1], structure=EIGHT)
         hit_r, hit_c = np.nonzero(hits)
         hit_labels = labels[hit_r + r0 - br, hit_c + c0 - bc]
         for lab in np.unique(hit_labels):

@@ -1,8 +1,9 @@
 """The Reduced Voronoi Graph (paper 3.3, appendix A.1): ``extract_rvg`` and its result.
 
 Pipeline, all on the explored bounding box plus a margin (so cost follows the explored
-area, not the map size), coarsened to work cells of about ``work_cell_m`` (``work_grid``),
-results mapped back to full-map cells at the end: free space cleaned (``free_space``) ->
+area, not the map size), obstacles grown by the robot radius (``agent_radius_m``), coarsened
+to work cells of about ``work_cell_m`` (``work_grid``), results mapped back to full-map cells
+at the end: free space cleaned (``free_space``) ->
 GVD skeleton -> raw graph (skan) -> reductions (``reduce``) -> node roles (``roles``) ->
 exploratory paths (``paths``).
 
@@ -22,6 +23,7 @@ from dataclasses import dataclass, replace
 import networkx as nx
 import numpy as np
 
+from voronav.geometry.masks import inflate
 from voronav.graph.clearance import Surroundings
 from voronav.graph.config import RVGConfig
 from voronav.graph.free_space import Crop, explored_crop, free_space
@@ -180,7 +182,8 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
     if crop is None:
         return _empty(shape, Crop(0, 0, 0, 0), config.cell_m, f)
     origin = crop.origin
-    ex, ob = coarsen(explored[crop.slices], obstacle[crop.slices], f)
+    ob = inflate(obstacle[crop.slices], config.cells(config.agent_radius_m))
+    ex, ob = coarsen(explored[crop.slices], ob, f)
     local_agent = ((agent_rc[0] - crop.row0) // f, (agent_rc[1] - crop.col0) // f)
     space = free_space(ex, ob, local_agent, work)
     if space.agent_rc is None:

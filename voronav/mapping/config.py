@@ -45,14 +45,21 @@ class MapConfig:
     cell_m: float = 0.05  # cell edge, metres
     size_m: float = 48.0  # map edge, metres; the map is centred on the episode start
     categories: tuple[str, ...] = tuple(SCENE_CATEGORIES)  # names of the K category channels
-    obstacle_min_m: float = 0.25  # points lower than this are floor (explored, free)
+    # Points lower than this are floor (explored, free). The simulator's robot is blocked by
+    # anything whose top is above 0.05 m (dog beds, boxes: NavGridConfig.min_obstacle_height_m);
+    # half a centimetre above that keeps rug tops at 0.05 m floor. SemExp's 0.25 m misses them.
+    obstacle_min_m: float = 0.055
     obstacle_above_camera_m: float = 0.5  # obstacle band ends this far above the camera; higher points are ignored
+    # Obstacle points at least this high mark a wall (or furniture as tall: fridges, shelves).
+    # One sees over lower furniture, so the stop rule measures the distance to the target
+    # around walls only, as the success criterion's view points are measured.
+    wall_min_m: float = 1.25
     downscale: int = 4  # keep every k-th pixel of each frame row and column (1 = full frame)
     obstacle_threshold: int = 1  # accumulated points a cell needs to count as obstacle
     category_threshold: int = 2  # accumulated labelled points a cell needs to count for a category
     agent_radius_m: float = 0.18  # footprint marked explored at each update; width of the painted trajectory
     collision_depth_m: float = 0.10  # depth of the patch marked ahead of the agent's rim on a collision
-    collision_width_m: float = 0.30  # width of that patch
+    collision_width_m: float = 0.36  # width of that patch: the agent's diameter
 
     def __post_init__(self) -> None:
         positive = {"cell_m": self.cell_m, "size_m": self.size_m, "obstacle_above_camera_m": self.obstacle_above_camera_m,

@@ -37,6 +37,7 @@ import numpy as np
 
 from voronav.geometry.camera import CameraConfig, camera_axes, pixel_rays
 from voronav.geometry.grid import GridFrame
+from voronav.geometry.masks import collision_patch, disk_offsets
 from voronav.geometry.pose import Pose
 from voronav.mapping.config import MapConfig
 
@@ -65,14 +66,6 @@ class _ViewGeometry:
     radii: np.ndarray  # (S,) float32, radial sample distances along carve rays, metres
 
 
-def _disk_offsets(radius_cells: float) -> np.ndarray:
-    """(n, 2) int (drow, dcol) offsets of the cells whose centres lie within ``radius_cells``."""
-    r = int(math.floor(radius_cells))
-    dr, dc = np.mgrid[-r : r + 1, -r : r + 1]
-    inside = dr**2 + dc**2 <= radius_cells**2
-    return np.stack([dr[inside], dc[inside]], axis=1)
-
-
 def _bounds(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
     """Half-open (row0, row1, col0, col1) box of non-empty cell index arrays."""
     return int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1
@@ -96,6 +89,10 @@ class SemanticMap:
     obstacle_counts : (M, M) uint16, obstacle-band points seen per cell (plus collisions).
     explored : (M, M) bool, cells seen (points, carved free rays, the agent's footprint).
     category_counts : (K, M, M) uint16, labelled points per cell and category.
+    walls : (M, M) bool, cells with an obstacle point at least ``wall_min_m`` high.
+    collisions : (M, M) bool, patches marked where a forward step was blocked (part of the
+        obstacle mask; cleared by :meth:`clear_collisions`, since a mark guesses where the
+        unseen obstacle is and a wrong guess can seal a passage).
     visited : (M, M) bool, cells within ``agent_radius_m`` of the travelled trajectory.
     trail : (M, M) bool, cells the agent's centre passed through (the trajectory line).
     trajectory : agent (x, z) in metres at each update, in order.
@@ -108,6 +105,8 @@ class SemanticMap:
     obstacle_counts: np.ndarray
     explored: np.ndarray
     category_counts: np.ndarray
+    walls: np.ndarray
+    collisions: np.ndarray
     visited: np.ndarray
     trail: np.ndarray
     trajectory: list[tuple[float, float]] = field(default_factory=list)
@@ -132,6 +131,8 @@ class SemanticMap:
             obstacle_counts=np.zeros((m, m), np.uint16),
             explored=np.zeros((m, m), bool),
             category_counts=np.zeros((len(config.categories), m, m), np.uint16),
+            walls=np.zeros((m, m), bool),
+            collisions=np.zeros((m, m), bool),
             visited=np.zeros((m, m), bool),
             trail=np.zeros((m, m), bool),
         )
@@ -176,7 +177,11 @@ class SemanticMap:
         obstacle = valid & (height >= cfg.obstacle_min_m) & (height < cam.height_m + cfg.obstacle_above_camera_m)
         hits = np.flatnonzero(floor | obstacle)
         hit_depth, hit_floor = d[hits], floor[hits]
-        self._add_points(*self._cells(view, pose, hits, hit_depth), ~hit_floor)
+        rowf, colf = self._cells(view, pose, hits, hit_depth)
+        self._add_points(rowf, colf, ~hit_floor)
+        tall = obstacle[hits] & (height[hits] >= cfg.wall_min_m)
+        if tall.any():
+            self._mark(self.walls, rowf[tall].astype(np.int64), colf[tall].astype(np.int64))
         if labels is not None:
             lab = labels[k // 2 :: k, k // 2 :: k].ravel()
             px = np.flatnonzero(valid & (lab >= 0))
@@ -272,7 +277,7 @@ class SemanticMap:
     def _paint_agent(self, x: float, z: float) -> None:
         """Footprint explored; trajectory segment from the previous update painted visited."""
         cell = self.config.cell_m
-        disk = _disk_offsets(self.config.agent_radius_m / cell)
+        disk = disk_offsets(self.config.agent_radius_m / cell)
         x_prev, z_prev = self.trajectory[-1] if self.trajectory else (x, z)
         steps = int(math.ceil(math.hypot(x - x_prev, z - z_prev) / (0.5 * cell))) + 1
         t = np.linspace(0.0, 1.0, steps)
@@ -341,16 +346,17 @@ class SemanticMap:
 
     def mark_collision(self, x: float, z: float, yaw: float) -> None:
         """Mark obstacle the patch just ahead of an agent at (x, z) metres facing ``yaw`` radians
-        that failed to move: ``collision_depth_m`` deep from its rim, ``collision_width_m`` wide."""
-        cfg = self.config
-        step = 0.5 * cfg.cell_m
-        ahead = np.arange(cfg.agent_radius_m, cfg.agent_radius_m + cfg.collision_depth_m + 1e-9, step)
-        across = np.arange(-cfg.collision_width_m / 2, cfg.collision_width_m / 2 + 1e-9, step)
-        a, b = np.meshgrid(ahead, across)
-        row, col = self.grid.to_cell(x + a * math.sin(yaw) + b * math.cos(yaw), z + a * math.cos(yaw) - b * math.sin(yaw))
-        inside = self._mark(self.explored, row.ravel(), col.ravel())
-        row, col = row.ravel()[inside], col.ravel()[inside]
-        self.obstacle_counts[row, col] = np.maximum(self.obstacle_counts[row, col], cfg.obstacle_threshold)
+        that failed to move: ``collision_depth_m`` deep from its rim, ``collision_width_m`` wide.
+        The marks are part of :meth:`obstacle_mask`, so the planner, the RVG and the frontiers see them."""
+        cfg, g = self.config, self.grid
+        rows, cols = collision_patch((z - g.z0) / g.cell_m, (x - g.x0) / g.cell_m, yaw, cfg.agent_radius_m / g.cell_m,
+                                     cfg.collision_depth_m / g.cell_m, cfg.collision_width_m / g.cell_m)
+        self._mark(self.explored, rows, cols)
+        self._mark(self.collisions, rows, cols)
+
+    def clear_collisions(self) -> None:
+        """Forget the collision marks (the escape does, when the marks seem to box the agent in)."""
+        self.collisions[:] = False
 
     def world_to_cell(self, x, z):
         """(row, col) int cell indices of world points (metres); may lie outside the map."""
@@ -373,8 +379,14 @@ class SemanticMap:
         return _read_only(self.explored[window or np.s_[:, :]])
 
     def obstacle_mask(self, window: Window | None = None) -> np.ndarray:
-        """(M, M) bool: cells with at least ``obstacle_threshold`` obstacle points (or ``window`` of it)."""
-        return self.obstacle_counts[window or np.s_[:, :]] >= self.config.obstacle_threshold
+        """(M, M) bool: cells with at least ``obstacle_threshold`` obstacle points or a collision
+        mark (or ``window`` of it)."""
+        win = window or np.s_[:, :]
+        return (self.obstacle_counts[win] >= self.config.obstacle_threshold) | self.collisions[win]
+
+    def wall_mask(self, window: Window | None = None) -> np.ndarray:
+        """Read-only (M, M) bool view of the cells with obstacle points at least ``wall_min_m`` high, or of ``window``."""
+        return _read_only(self.walls[window or np.s_[:, :]])
 
     def free_space(self, window: Window | None = None) -> np.ndarray:
         """(M, M) bool: explored and not obstacle (or ``window`` of it), the area the RVG is built on."""

@@ -17,6 +17,9 @@ from typing import Protocol, Sequence
 import numpy as np
 from scipy import ndimage
 
+from voronav.sim.env import frames_at
+from voronav.sim.renderer import PixelGrid
+
 
 class Captioner(Protocol):
     def caption(self, observation: dict) -> str:
@@ -173,6 +176,7 @@ class SemanticCaptioner:
         """The named groups (class, distance band), largest first, at most ``max_objects``."""
         cfg = self.config
         s = cfg.stride
+        observation = frames_at(observation, PixelGrid(s))
         semantic = _field(observation, "semantic", 2)[::s, ::s]
         depth = _field(observation, "depth", None)
         depth = (depth[..., 0] if depth.ndim == 3 else depth)[::s, ::s]
@@ -249,7 +253,7 @@ class BlipCaptioner:
     def caption(self, observation: dict) -> str:
         import torch
 
-        rgb = _field(observation, "rgb", 3)
+        rgb = _field(frames_at(observation), "rgb", 3)
         if rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"observation 'rgb' must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
         inputs = self.processor(images=rgb, text=self.prompt, return_tensors="pt").to(self.device)

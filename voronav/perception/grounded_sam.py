@@ -14,6 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from voronav.perception.captioner import load_local_pretrained
+from voronav.sim.env import frames_at
 
 
 def prompt_tokens(tokenizer, phrases: Sequence[str]) -> tuple[list[int], np.ndarray]:
@@ -150,7 +151,7 @@ class GroundedSAMDetector:
         """(H, W) int32 map-category index per pixel, -1 where no category is seen."""
         import torch
 
-        rgb = np.asarray(observation["rgb"]) if "rgb" in observation else None
+        rgb = np.asarray(frames_at(observation)["rgb"]) if "rgb" in observation else None
         if rgb is None or rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError("GroundedSAMDetector needs the observation's 'rgb' frame as (H, W, 3) uint8")
         h, w = rgb.shape[:2]

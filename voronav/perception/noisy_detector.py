@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from voronav.mapping.config import category_lookup
+from voronav.sim.env import frames_at
 
 # Categories a detector mixes up, both ways round (names of map categories).
 DEFAULT_CONFUSIONS: tuple[tuple[str, str], ...] = (
@@ -107,6 +108,8 @@ class NoisyGroundTruthDetector:
             if key not in observation:
                 raise KeyError(
                     f"NoisyGroundTruthDetector needs the observation's {key!r} frame; got keys {sorted(observation)}")
+        # Every pixel: which instances are in view decides the draws, also at pixels the map skips.
+        observation = frames_at(observation)
         semantic, instance = np.asarray(observation["semantic"]), np.asarray(observation["instance"])
         if semantic.shape != instance.shape or semantic.ndim != 2:
             raise ValueError(

@@ -28,7 +28,14 @@ class AgentStats:
     llm_tokens: int = 0  # network tokens, prompt + completion (cached answers cost none)
     llm_prompt_tokens: int = 0
     llm_completion_tokens: int = 0
-    log: list[dict] = field(default_factory=list)  # per decision: what was chosen and why
+    llm_fallbacks: int = 0  # decisions where the scorer fell back instead of using a model answer
+    log: list[dict] = field(default_factory=list)  # per subgoal: what was chosen and why
+    # Where the steps went (see voronav.planning.navigator): they add up to the actions sent
+    # before the final Stop.
+    steps_lookaround: int = 0
+    steps_travel: int = 0
+    steps_approach: int = 0
+    steps_recovery: int = 0
 
 
 class Agent(Protocol):

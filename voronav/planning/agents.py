@@ -10,6 +10,7 @@ from voronav.perception.detector import GroundTruthDetector
 from voronav.perception.noisy_detector import NoiseConfig, NoisyGroundTruthDetector
 from voronav.planning.local_policy import LocalPolicyConfig
 from voronav.planning.navigator import NavigatorConfig, Navigator
+from voronav.planning.recovery import RecoveryConfig
 from voronav.planning.selectors import (
     FrontierSelector,
     L3MVNSelector,
@@ -26,6 +27,7 @@ class AgentConfig:
     map: MapConfig = field(default_factory=MapConfig)
     rvg: RVGConfig = field(default_factory=RVGConfig)
     policy: LocalPolicyConfig = field(default_factory=LocalPolicyConfig)
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     navigator: NavigatorConfig = field(default_factory=NavigatorConfig)
     selector: SelectorConfig = field(default_factory=SelectorConfig)
     # Where masks come from: "ground_truth" (simulator semantics, the paper's appendix B.3
@@ -45,6 +47,12 @@ class AgentConfig:
         for name, value in (("rvg.cell_m", self.rvg.cell_m), ("policy.cell_m", self.policy.cell_m)):
             if abs(value - self.map.cell_m) > 1e-12:
                 raise ValueError(f"agent.{name} is {value} but agent.map.cell_m is {self.map.cell_m}: they must match")
+        # One robot: the map's footprint and collision marks, the graph's erosion and the planner's clearance.
+        for name, value in (("rvg.agent_radius_m", self.rvg.agent_radius_m),
+                            ("policy.agent_radius_m", self.policy.agent_radius_m)):
+            if abs(value - self.map.agent_radius_m) > 1e-12:
+                raise ValueError(f"agent.{name} is {value} but agent.map.agent_radius_m is {self.map.agent_radius_m}: "
+                                 "they must match")
 
 
 # Agents with a semantic scorer: (use path descriptions, use farsight descriptions); Table 2.
@@ -99,4 +107,4 @@ def make_agent(name: str, settings) -> Navigator:
         detector = GroundedSAMDetector(config.grounding_dino_path, config.sam_path, config.map.categories)
     else:
         detector = GroundTruthDetector(label_names, config.map.categories)
-    return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator)
+    return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator, config.recovery)

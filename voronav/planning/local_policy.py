@@ -12,10 +12,10 @@ cell ``(i, j)`` covering ``[i, i + 1) x [j, j + 1)``, i.e. ``row = (z - z0) / ce
 0 facing +row (+z), growing towards +col (TURN_RIGHT); forward = ``(cos yaw, sin yaw)`` in
 ``(row, col)``.
 
-Traversible map: obstacles and collision marks dilated by the agent radius are blocked;
-cells the agent's centre visited are free again (it stood there) except collision marks;
-the agent's own cell, and when that is blocked its footprint, is always free. Unknown
-cells count as free (the maps have no "unknown obstacle").
+Traversible map: obstacles (collision marks among them) dilated by the agent radius are
+blocked; cells the agent's centre visited are free again (it stood there) unless an obstacle
+lies on them; the agent's own cell, and when that is blocked its footprint, is always free.
+Unknown cells count as free (the maps have no "unknown obstacle").
 
 Goal: the goal cells are the FMM's zero level set; the cells whose centre lies within
 ``reach_m`` of a goal cell centre (the goal zone) are unmasked even when blocked, so a goal
@@ -32,20 +32,16 @@ it is exact. The proximity cost lowers the speed near obstacles (speed <= 1, so 
 The FMM field is recomputed on every call: the map changes every step, and the ellipse
 keeps the cost proportional to the path, not to the explored area.
 
-Stuck handling: :meth:`LocalPolicy.observe_step` compares consecutive poses; a forward step
-that moved less than ``collision_move_m`` marks a patch just ahead of the agent's rim as
-obstacle (the geometry of ``SemanticMap.mark_collision``). ``max_collisions`` consecutive
-collisions, or ``progress_steps`` calls during which the agent stayed within ``progress_m``
-of its current position, end the goal with status ``stuck`` (the history spans goals, so a
-planner that changes the goal every step still learns it; it restarts after ``reached`` or
-``stuck``); ``oscillation_turns`` alternating left/right turns commit
-the policy to one turn direction until it steps forward.
+Stuck handling lives in :mod:`voronav.planning.recovery`: the policy's :class:`Recovery`
+ends a goal with status ``stuck`` (repeated collisions, no motion, or no progress towards
+the goal), breaks left/right oscillations and shrinks the radius during an escape.
+Collision marks are the caller's map's obstacles (``SemanticMap.mark_collision``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -53,7 +49,9 @@ import numpy.ma as ma
 import skfmm
 from scipy import ndimage
 
+from voronav.geometry.masks import disk_cells
 from voronav.geometry.pose import wrap_angle
+from voronav.planning.recovery import Recovery, RecoveryConfig
 from voronav.sim.actions import Action
 
 GridPose = tuple[float, float, float]  # (row, col) continuous cells, yaw radians
@@ -69,7 +67,7 @@ class PlanStatus(str, Enum):
     MOVING = "moving"  # action leads towards the goal
     REACHED = "reached"  # the agent's cell is within reach of the goal
     UNREACHABLE = "unreachable"  # the goal zone is not connected to the agent (or lies off the map)
-    STUCK = "stuck"  # repeated collisions or no progress: choose another goal
+    STUCK = "stuck"  # repeated collisions, no motion or no progress: choose another goal
 
 
 @dataclass(frozen=True)
@@ -83,44 +81,28 @@ class LocalPolicyConfig:
     turn_deg: float = 30.0  # one TURN_LEFT / TURN_RIGHT; heading errors within half of it step forward
     keep_forward_deg: float = 30.0  # right after a forward step, errors up to this may keep going (see _steer)
     forward_m: float = 0.25  # one MOVE_FORWARD
-    collision_move_m: float = 0.10  # a forward step that moved less collided
-    collision_depth_m: float = 0.10  # depth of the patch marked ahead of the agent's rim on a collision
-    collision_width_m: float = 0.36  # its width (the agent's)
-    max_collisions: int = 4  # consecutive collisions before the goal is abandoned
-    progress_steps: int = 20  # stuck when over this many calls the agent ...
-    progress_m: float = 0.3  # ... never got this far from where it is now
-    oscillation_turns: int = 3  # this many alternating turns (L, R, L) count as oscillating
     proximity_cost: bool = True  # slow the FMM front near obstacles so paths keep clear of walls
     proximity_m: float = 0.30  # clearance beyond the agent radius where the speed is back to 1
     min_speed: float = 0.25  # speed at zero clearance (travel time x4)
     crop_ratio: float = 1.5  # first ellipse for a goal: path length guess = ratio * straight-line distance
     crop_extra_m: float = 0.5  # added to that guess (and to the last arrival time on later calls)
     margin_m: float = 1.0  # free margin around the bounding window (explored area, agent, goal)
-    # Escape (see LocalPolicy.escape): plan with the radius scaled by this for some steps, when
-    # the mapped obstacles, slightly off the true ones, seem to box in an agent that got here.
-    escape_radius_scale: float = 0.5
-    escape_steps: int = 8
 
     def __post_init__(self) -> None:
         positive = {
             "cell_m": self.cell_m, "turn_deg": self.turn_deg, "forward_m": self.forward_m,
-            "collision_depth_m": self.collision_depth_m, "collision_width_m": self.collision_width_m,
             "proximity_m": self.proximity_m, "crop_extra_m": self.crop_extra_m, "step_cells": self.step_cells,
-            "max_collisions": self.max_collisions, "progress_steps": self.progress_steps,
         }
         for name, value in positive.items():
             if not value > 0:
                 raise ValueError(f"LocalPolicyConfig.{name} must be > 0, got {value!r}")
         non_negative = {"agent_radius_m": self.agent_radius_m, "goal_reached_m": self.goal_reached_m,
-                        "collision_move_m": self.collision_move_m, "progress_m": self.progress_m,
                         "margin_m": self.margin_m, "keep_forward_deg": self.keep_forward_deg}
         for name, value in non_negative.items():
             if not value >= 0:
                 raise ValueError(f"LocalPolicyConfig.{name} must be >= 0, got {value!r}")
         if not 0 < self.min_speed <= 1:
             raise ValueError(f"LocalPolicyConfig.min_speed must be in (0, 1], got {self.min_speed!r}")
-        if not self.oscillation_turns >= 2:
-            raise ValueError(f"LocalPolicyConfig.oscillation_turns must be >= 2, got {self.oscillation_turns!r}")
         if not self.crop_ratio >= 1:
             raise ValueError(f"LocalPolicyConfig.crop_ratio must be >= 1, got {self.crop_ratio!r}")
 
@@ -136,30 +118,27 @@ class PlanStep:
     distance_m: float  # FMM arrival time at the agent, metres at full speed (= geodesic distance
     # to the goal cells without the proximity cost); straight-line distance when reached; inf when
     # unreachable; the last planned distance (or inf) when stuck
+    reason: str = ""  # why a goal ended stuck (see Recovery.stuck_reason)
 
 
 @dataclass
 class LocalPolicyState:
-    """What the policy remembers between calls."""
+    """What the policy remembers between calls (besides its :class:`Recovery`)."""
 
-    collision: np.ndarray  # (H, W) bool, cells marked by collisions (obstacles, dilated like them)
-    collision_box: Box | None = None  # bounding box of ``collision``; None while empty
-    consecutive_collisions: int = 0
-    positions: list[tuple[float, float]] = field(default_factory=list)  # agent (row, col) at the last calls
-    actions: list[Action] = field(default_factory=list)  # recent actions returned by act
-    turn_commit: Action | None = None  # turn direction forced after an oscillation
+    shape: tuple[int, int]  # (H, W) of the maps it plans on
     goal_key: tuple | None = None  # identifies the current goal (goal box, cell count, reach)
     last_distance_m: float | None = None  # distance planned at the previous call for this goal
-    escape_left: int = 0  # calls left with the reduced escape radius
 
 
 class LocalPolicy:
     """FMM local policy over a fixed-size (H, W) map; ``reset(shape)`` before each episode
     (or pass ``shape`` here). Not thread-safe: one per agent."""
 
-    def __init__(self, config: LocalPolicyConfig | None = None, shape: tuple[int, int] | None = None) -> None:
+    def __init__(self, config: LocalPolicyConfig | None = None, shape: tuple[int, int] | None = None,
+                 recovery: RecoveryConfig | None = None) -> None:
         self.config = config or LocalPolicyConfig()
-        self.state = LocalPolicyState(np.zeros((0, 0), bool))
+        self.recovery = Recovery(recovery, self.config.cell_m)
+        self.state = LocalPolicyState((0, 0))
         if shape is not None:
             self.reset(shape)
 
@@ -168,45 +147,12 @@ class LocalPolicy:
         rows, cols = (int(n) for n in shape)
         if rows <= 0 or cols <= 0:
             raise ValueError(f"LocalPolicy map shape must be two positive sizes, got {shape!r}")
-        self.state = LocalPolicyState(np.zeros((rows, cols), bool))
+        self.state = LocalPolicyState((rows, cols))
+        self.recovery.reset()
 
-    # ------------------------------------------------------------------ collisions
-
-    def observe_step(self, prev_pose: GridPose, pose: GridPose, last_action: Action | int) -> bool:
-        """Collision check after the simulator executed ``last_action`` from ``prev_pose`` to
-        ``pose`` ((row, col) cells, yaw radians). A MOVE_FORWARD that moved less than
-        ``collision_move_m`` marks the patch ahead of ``pose`` and counts a consecutive collision;
-        a forward step that moved resets the count. Returns whether it collided."""
-        if last_action != Action.MOVE_FORWARD:
-            return False
-        moved_m = math.hypot(pose[0] - prev_pose[0], pose[1] - prev_pose[1]) * self.config.cell_m
-        if moved_m >= self.config.collision_move_m:
-            self.state.consecutive_collisions = 0
-            return False
-        self.state.consecutive_collisions += 1
-        self.mark_collision(pose)
-        return True
-
-    def mark_collision(self, pose: GridPose) -> None:
-        """Mark as obstacle the ``collision_depth_m`` x ``collision_width_m`` patch just ahead of
-        the rim of an agent at ``pose`` ((row, col) cells, yaw radians); cells off the map are skipped."""
-        cfg, st = self.config, self.state
-        step = 0.5 * cfg.cell_m  # sample at half cells so the patch has no holes
-        ahead = np.arange(cfg.agent_radius_m, cfg.agent_radius_m + cfg.collision_depth_m + 1e-9, step)
-        across = np.arange(-cfg.collision_width_m / 2, cfg.collision_width_m / 2 + 1e-9, step)
-        a, b = np.meshgrid(ahead, across)
-        row, col, yaw = pose
-        # forward is (cos, sin) and right is (-sin, cos) in (row, col)
-        rows = np.floor(row + (a * math.cos(yaw) - b * math.sin(yaw)) / cfg.cell_m).astype(int).ravel()
-        cols = np.floor(col + (a * math.sin(yaw) + b * math.cos(yaw)) / cfg.cell_m).astype(int).ravel()
-        h, w = st.collision.shape
-        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        rows, cols = rows[inside], cols[inside]
-        if rows.size == 0:
-            return
-        st.collision[rows, cols] = True
-        box = (int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1)
-        st.collision_box = box if st.collision_box is None else _union(st.collision_box, box)
+    def escape(self) -> None:
+        """Plan with the reduced escape radius for a few calls (see :class:`Recovery`)."""
+        self.recovery.escape()
 
     # ------------------------------------------------------------------ acting
 
@@ -240,12 +186,11 @@ class LocalPolicy:
         try:
             return self._plan_step(obstacle, visited, goal, agent_rc, yaw, window, reach_m)
         finally:
-            if self.state.escape_left > 0:
-                self.state.escape_left -= 1
+            self.recovery.tick()
 
     def _plan_step(self, obstacle, visited, goal, agent_rc, yaw, window, reach_m) -> PlanStep:
         cfg, st = self.config, self.state
-        shape = st.collision.shape
+        shape = st.shape
         for name, a in (("obstacle", obstacle), ("visited", visited)):
             if np.shape(a) != shape:
                 raise ValueError(f"LocalPolicy.act: {name} has shape {np.shape(a)}, expected the policy's map "
@@ -266,12 +211,13 @@ class LocalPolicy:
         if key != st.goal_key:  # the crop guess only holds for the same goal
             st.goal_key, st.last_distance_m = key, None
 
-        st.positions = (st.positions + [(ar, ac)])[-(cfg.progress_steps + 1):]
+        self.recovery.note_position((ar, ac))
         straight_m = float(np.hypot(goal_rc[:, 0] - agent[0], goal_rc[:, 1] - agent[1]).min()) * cfg.cell_m
         if straight_m <= reach:
             return self._finish(PlanStatus.REACHED, straight_m)
-        if self._is_stuck():
-            return self._finish(PlanStatus.STUCK, st.last_distance_m or math.inf)
+        reason = self.recovery.stuck_reason()
+        if reason is not None:
+            return self._finish(PlanStatus.STUCK, st.last_distance_m or math.inf, reason)
 
         bounds = self._bounds(obstacle, window, agent, goal_box)
         plan = self._plan(obstacle, visited, goal_rc, goal_box, bounds, agent, straight_m, reach)
@@ -279,6 +225,7 @@ class LocalPolicy:
             return PlanStep(Action.STOP, PlanStatus.UNREACHABLE, None, math.inf)
         dist, box, start = plan
         st.last_distance_m = distance_m = float(dist[start[0] - box[0], start[1] - box[2]])
+        self.recovery.note_distance(distance_m)
         waypoint = self._waypoint(dist, box, start, (ar, ac))
         action = self._steer(waypoint, (ar, ac), yaw, self._forward_gain(dist, box, (ar, ac), yaw))
         return PlanStep(action, PlanStatus.MOVING, waypoint, distance_m)
@@ -290,7 +237,7 @@ class LocalPolicy:
         """(H, W) path distance in metres from the agent over the traversible map that :meth:`act`
         plans on (obstacles dilated by the radius, collision marks, visited cells free), inf
         where unreachable or outside the crop (the explored ``window`` plus margin)."""
-        cfg, shape = self.config, self.state.collision.shape
+        cfg, shape = self.config, self.state.shape
         agent = (math.floor(agent_rc[0]), math.floor(agent_rc[1]))
         out = np.full(shape, np.inf)
         if not (0 <= agent[0] < shape[0] and 0 <= agent[1] < shape[1]):
@@ -299,30 +246,19 @@ class LocalPolicy:
         trav, _ = self._traversible(obstacle, visited, box, agent)
         seeds = np.zeros_like(trav)
         seeds[agent[0] - box[0], agent[1] - box[2]] = True
-        out[box[0]:box[1], box[2]:box[3]] = _fmm(seeds, trav | seeds, None, cfg.cell_m)
+        out[box[0]:box[1], box[2]:box[3]] = fmm_distance(seeds, trav | seeds, cfg.cell_m)
         return out
 
-    def _finish(self, status: PlanStatus, distance_m: float) -> PlanStep:
+    def _finish(self, status: PlanStatus, distance_m: float, reason: str = "") -> PlanStep:
         """End the goal (reached or stuck): the next goal starts with a fresh history."""
-        st = self.state
-        st.positions, st.actions, st.turn_commit = [], [], None
-        st.consecutive_collisions, st.goal_key, st.last_distance_m = 0, None, None
-        return PlanStep(Action.STOP, status, None, distance_m)
-
-    def _is_stuck(self) -> bool:
-        cfg, st = self.config, self.state
-        if st.consecutive_collisions >= cfg.max_collisions:
-            return True
-        if len(st.positions) <= cfg.progress_steps:
-            return False
-        # stayed near one spot: turning in place, bumping, or stepping back and forth
-        p = np.asarray(st.positions)
-        return float(np.hypot(*(p - p[-1]).T).max()) * cfg.cell_m < cfg.progress_m
+        self.recovery.end_goal()
+        self.state.goal_key, self.state.last_distance_m = None, None
+        return PlanStep(Action.STOP, status, None, distance_m, reason)
 
     def _bounds(self, obstacle: np.ndarray, window: tuple[slice, slice] | None, agent: tuple[int, int],
                 goal_box: Box) -> Box:
-        """Bounding window: explored area (or obstacles and collisions), agent and goal, plus margin."""
-        h, w = self.state.collision.shape
+        """Bounding window: explored area (or obstacles), agent and goal, plus margin."""
+        h, w = self.state.shape
         box = _union((agent[0], agent[0] + 1, agent[1], agent[1] + 1), goal_box)
         if window is not None:
             rs, cs = (s.indices(n) for s, n in zip(window, (h, w)))
@@ -332,8 +268,6 @@ class LocalPolicy:
             rows, cols = np.flatnonzero(np.any(obstacle, axis=1)), np.flatnonzero(np.any(obstacle, axis=0))
             if rows.size:
                 box = _union(box, (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1))
-        if self.state.collision_box is not None:
-            box = _union(box, self.state.collision_box)
         m = math.ceil(self.config.margin_m / self.config.cell_m) + 2  # +2: a free ring even with zero margin
         return max(box[0] - m, 0), min(box[1] + m, h), max(box[2] - m, 0), min(box[3] + m, w)
 
@@ -350,7 +284,7 @@ class LocalPolicy:
             trav, speed = self._traversible(obstacle, visited, box, agent)
             zone, seeds = self._zone(goal_rc, goal_box, box, reach)
             domain = (trav | zone) & ellipse if ellipse is not None else trav | zone
-            dist = _fmm(seeds, domain, speed, cfg.cell_m)
+            dist = fmm_distance(seeds, domain, cfg.cell_m, speed)
             start = self._start(dist, box, agent)
             d_start = math.inf if start is None else float(dist[start[0] - box[0], start[1] - box[2]])
             if ellipse is None or d_start <= length_m:
@@ -364,46 +298,38 @@ class LocalPolicy:
             length_m = min(2.0 * length_m, d_start + cfg.crop_extra_m)
         return None if start is None else (dist, box, start)
 
-    def escape(self) -> None:
-        """Plan with ``escape_radius_scale`` times the radius for the next ``escape_steps`` calls
-        to :meth:`act` and forget the collision marks: for an agent the map seems to box in."""
-        self.state.escape_left = self.config.escape_steps
-        self.state.collision[:] = False
-        self.state.collision_box = None
-
     @property
     def _radius_m(self) -> float:
         """The clearance the planner demands now (metres)."""
         cfg = self.config
-        return cfg.agent_radius_m * (cfg.escape_radius_scale if self.state.escape_left > 0 else 1.0)
+        return cfg.agent_radius_m * self.recovery.radius_scale
 
     def _traversible(self, obstacle, visited, box: Box, agent: tuple[int, int]):
         """(trav, speed) on ``box``: bool traversible cells and the FMM speed (None without the
-        proximity cost), from the clearance of every cell to the obstacles and collision marks."""
-        cfg, st = self.config, self.state
-        h, w = st.collision.shape
+        proximity cost), from the clearance of every cell to the obstacles."""
+        cfg = self.config
+        h, w = self.state.shape
         r0, r1, c0, c1 = box
         # clearance needs obstacles up to radius + proximity beyond the box
         e = math.ceil((self._radius_m + cfg.proximity_m) / cfg.cell_m) + 1
         g0, g1, h0, h1 = max(r0 - e, 0), min(r1 + e, h), max(c0 - e, 0), min(c1 + e, w)
         occupied = np.array(obstacle[g0:g1, h0:h1], bool)
         # the agent's body fills its footprint, so obstacles mapped there are noise
-        rows, cols = _footprint(agent, self._radius_m / cfg.cell_m, (g0, g1, h0, h1))
+        rows, cols = disk_cells(agent, self._radius_m / cfg.cell_m, (g0, g1, h0, h1))
         occupied[rows - g0, cols - h0] = False
-        occupied |= st.collision[g0:g1, h0:h1]
         inner = np.s_[r0 - g0:r1 - g0, c0 - h0:c1 - h0]
         if occupied.any():
             clearance = ndimage.distance_transform_edt(~occupied)[inner] * cfg.cell_m
         else:  # the transform of an array without zeros is meaningless
             clearance = np.full((r1 - r0, c1 - c0), np.inf)
-        collision = st.collision[r0:r1, c0:c1]
-        trav = ((clearance >= self._radius_m) | np.asarray(visited[r0:r1, c0:c1], bool)) & ~collision
+        # visited cells stay free (the agent stood there) unless an obstacle or collision mark is on them
+        trav = (clearance >= self._radius_m) | (np.asarray(visited[r0:r1, c0:c1], bool) & (clearance > 0))
         ai, aj = agent[0] - r0, agent[1] - c0
         if 0 <= ai < r1 - r0 and 0 <= aj < c1 - c0 and not trav[ai, aj]:
             # the agent stands here (next to an obstacle or a collision mark): free its footprint
-            rows, cols = _footprint(agent, self._radius_m / cfg.cell_m, box)
+            rows, cols = disk_cells(agent, self._radius_m / cfg.cell_m, box)
             rows, cols = rows - r0, cols - c0
-            trav[rows, cols] |= ~collision[rows, cols]
+            trav[rows, cols] |= clearance[rows, cols] > 0
             trav[ai, aj] = True
         speed = None
         if cfg.proximity_cost:
@@ -538,42 +464,21 @@ class LocalPolicy:
         reached cells and gains at least ``forward_m * cos(keep_forward_deg)`` (so a goal between
         two headings costs a turn now and then, not every other step); else turn towards it.
         After ``oscillation_turns`` alternating turns keep turning the same way until aligned."""
-        cfg, st = self.config, self.state
+        cfg = self.config
         error = wrap_angle(math.atan2(waypoint[1] + 0.5 - agent_rc[1], waypoint[0] + 0.5 - agent_rc[0]) - yaw)
         keep = math.radians(cfg.keep_forward_deg)
-        keep_going = (bool(st.actions) and st.actions[-1] == Action.MOVE_FORWARD and abs(error) <= keep
+        recent = self.recovery.state.actions
+        keep_going = (bool(recent) and recent[-1] == Action.MOVE_FORWARD and abs(error) <= keep
                       and gain_m >= cfg.forward_m * math.cos(keep))
         if abs(error) <= math.radians(cfg.turn_deg) / 2 or keep_going:
             action = Action.MOVE_FORWARD
-            st.turn_commit = None
-        elif st.turn_commit is not None:
-            action = st.turn_commit
         else:
             action = Action.TURN_RIGHT if error > 0 else Action.TURN_LEFT
-            recent = st.actions[-(cfg.oscillation_turns - 1):] + [action]
-            if len(recent) == cfg.oscillation_turns and _alternating(recent):
-                st.turn_commit = action = recent[-2]
-        st.actions = (st.actions + [action])[-cfg.oscillation_turns:]
-        return action
-
-
-def _footprint(cell: tuple[int, int], radius_cells: float, box: Box) -> tuple[np.ndarray, np.ndarray]:
-    """Map (rows, cols) of the cells whose centre is within ``radius_cells`` of ``cell``'s, inside ``box``."""
-    n = math.floor(radius_cells)
-    ii, jj = np.mgrid[-n:n + 1, -n:n + 1]
-    disk = ii**2 + jj**2 <= radius_cells**2
-    rows, cols = ii[disk] + cell[0], jj[disk] + cell[1]
-    ok = (rows >= box[0]) & (rows < box[1]) & (cols >= box[2]) & (cols < box[3])
-    return rows[ok], cols[ok]
+        return self.recovery.break_oscillation(action)
 
 
 def _union(a: Box, b: Box) -> Box:
     return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
-
-
-def _alternating(actions: list[Action]) -> bool:
-    turns = (Action.TURN_LEFT, Action.TURN_RIGHT)
-    return all(a in turns for a in actions) and all(a != b for a, b in zip(actions, actions[1:]))
 
 
 def _goal_cells(goal: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -629,8 +534,9 @@ def _ellipse_crop(bounds: Box, agent: tuple[int, int], goal_box: Box, length_cel
     return box, inside[rr[0]:rr[-1] + 1, cc[0]:cc[-1] + 1]
 
 
-def _fmm(seeds: np.ndarray, domain: np.ndarray, speed: np.ndarray | None, dx: float) -> np.ndarray:
-    """Arrival time (metres at speed 1) from the seed cells over the domain; inf where not reached."""
+def fmm_distance(seeds: np.ndarray, domain: np.ndarray, dx: float, speed: np.ndarray | None = None) -> np.ndarray:
+    """(h, w) arrival time (metres at speed 1; the path length without ``speed``) from the ``seeds``
+    cells over the ``domain`` cells (both (h, w) bool), cells ``dx`` metres wide; inf where not reached."""
     seeds = seeds & domain
     if not seeds.any():
         return np.full(seeds.shape, np.inf)

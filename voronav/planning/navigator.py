@@ -1,10 +1,18 @@
 """The navigation loop every agent shares (paper appendix A.3, Algorithm 1).
 
 Per step: map the observation; if the target category is on the map, approach it and
-Stop when close enough; otherwise finish any pending look-around (12 right turns), ask
-the agent's :class:`GoalSelector` for a subgoal when there is none, and let the FMM local
-policy turn the subgoal into an action. Agents differ only in their selector: random
-points, the nearest frontier, or RVG neighbor nodes chosen by the reward hierarchy.
+Stop once it is within ``stop_distance_m`` along free space; otherwise finish any pending
+look-around (12 right turns), let the agent's :class:`GoalSelector` review the current
+subgoal (Algorithm 1 line 16: re-decide on reaching a node of the current RVG; the
+frontier baselines re-decide at a fixed interval), ask it for a subgoal when there is none,
+and let the FMM local policy turn the subgoal into an action. Agents differ only in their
+selector: random points, the nearest frontier, or RVG neighbor nodes chosen by the reward
+hierarchy.
+
+Every action is counted in one of four phases for the step breakdown of the results:
+``lookaround`` (the turns of a LookAround), ``travel`` (towards exploration subgoals),
+``approach`` (towards the target once it is on the map) and ``recovery`` (escape with a
+reduced radius, and turning in place when no subgoal is left). The final Stop is not counted.
 """
 
 from __future__ import annotations
@@ -17,13 +25,17 @@ import numpy as np
 from scipy import ndimage
 
 from voronav.geometry.camera import CameraConfig
+from voronav.geometry.masks import EIGHT, disk_mask
 from voronav.geometry.pose import Pose
 from voronav.mapping.config import MapConfig
 from voronav.mapping.semantic_map import SemanticMap
 from voronav.perception.detector import Detector
-from voronav.sim.actions import Action
 from voronav.planning.agent_api import AgentStats
-from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig
+from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig, fmm_distance
+from voronav.planning.recovery import RecoveryConfig
+from voronav.sim.actions import Action
+
+PHASES = ("lookaround", "travel", "approach", "recovery")
 
 
 @dataclass(frozen=True)
@@ -32,31 +44,53 @@ class NavigatorConfig:
 
     look_around_turns: int = 12  # a full turn of 30 deg steps (Algorithm 2)
     target_min_cells: int = 3  # map cells of the target category before it counts as found
-    # Stop when the agent's centre is this close to a mapped target cell. Success needs a
-    # Stop within 1 m of the object's footprint (Habitat view points); mapped target cells
-    # lie on the object's surface, so any margin below 1 m is safe; 0.75 leaves room for a
-    # cell of mapping error while letting the agent stop before furniture blocks it.
+    # Stop when a mapped target cell is this close measured around the map's walls (geodesic,
+    # so never through a wall; one sees over lower furniture). Success needs a Stop within
+    # 0.1 m of a view point, and view points are navigable cells within 1 m of the object
+    # measured around walls; mapped target cells lie on the object's surface, so 0.75 leaves
+    # room for a cell of mapping error.
     stop_distance_m: float = 0.75
     max_goal_attempts: int = 4  # subgoals tried in one step before turning in place
     max_target_attempts: int = 3  # failed approaches to a target region before it is ignored
     revisit_radius_m: float = 0.5  # arriving this close to an earlier look-around skips a new one
+    failed_radius_m: float = 0.5  # a subgoal that failed keeps new subgoals this far away
     record_frames: bool = False  # keep every RGB frame of the episode (for videos)
+
+    def __post_init__(self) -> None:
+        for name in ("stop_distance_m", "revisit_radius_m", "failed_radius_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"NavigatorConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in ("look_around_turns", "target_min_cells", "max_goal_attempts", "max_target_attempts"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"NavigatorConfig.{name} must be >= 1, got {getattr(self, name)!r}")
 
 
 @dataclass
 class Subgoal:
-    """Where the agent is heading: ``mask`` (H, W) bool goal cells on the map, ``kind``
-    ("node", "frontier", "random", "target"), and whether to look around on arrival."""
+    """Where the agent is heading.
+
+    mask: (H, W) bool goal cells on the map. kind: "node", "frontier", "random" or "target".
+    cell: the (row, col) of a point subgoal (a node, a random point), None for regions.
+    node: the RVG node id at the decision (ids change with the graph; ``cell`` is what is
+    tracked). reason: why the selector chose it. log: the selector's decision details
+    (JSON values) for the decision log. origin_rc and step: the agent's cell and the step
+    when it was chosen (set by the navigator).
+    """
 
     mask: np.ndarray
     kind: str
     look_around_on_arrival: bool = False
-    info: dict = field(default_factory=dict)
+    cell: tuple[int, int] | None = None
+    node: int | None = None
+    reason: str = ""
+    log: dict = field(default_factory=dict)
+    origin_rc: tuple[int, int] | None = None
+    step: int = 0
 
 
 @dataclass
 class SelectionContext:
-    """What a selector may use to choose the next subgoal."""
+    """What a selector may use to choose or review a subgoal."""
 
     map: SemanticMap
     policy: LocalPolicy
@@ -64,15 +98,21 @@ class SelectionContext:
     agent_rc: tuple[int, int]
     target: str
     rng: np.random.Generator
-    failed: np.ndarray  # (H, W) bool: cells of subgoals that proved unreachable
-    panorama: list[tuple[float, dict]]  # (yaw, observation) of the last look-around
+    failed: np.ndarray  # (H, W) bool: cells near subgoals that proved unreachable
+    panorama: list[tuple[float, dict]]  # (yaw, observation) of the last look-around, when taken here
     lookarounds: list[tuple[int, int]]  # map cells where the agent has looked around
     stats: AgentStats
+    step: int  # agent steps so far in this episode
+    first_decision: bool  # no subgoal has been chosen yet in this episode
 
 
 class GoalSelector(Protocol):
     def choose(self, ctx: SelectionContext) -> Subgoal | None:
         """The next exploration subgoal, or None when this selector has nothing to offer."""
+
+    def review(self, ctx: SelectionContext, subgoal: Subgoal) -> str | None:
+        """Once per step while ``subgoal`` is pursued: "arrived" (treat as reached: look around
+        and decide), "redecide" (choose again now) or None (keep going)."""
 
 
 @dataclass
@@ -88,6 +128,7 @@ class _EpisodeMemory:
     ignored_target: np.ndarray | None = None
     target_failures: int = 0
     idle_turns: int = 0  # consecutive turns taken because no subgoal was left
+    steps: int = 0
     frames: list = field(default_factory=list)  # RGB frames, when NavigatorConfig.record_frames
     last_pose: Pose | None = None
     last_action: int | None = None
@@ -98,14 +139,15 @@ class Navigator:
     """An ObjectNav agent: the shared loop with one goal selector (see module doc)."""
 
     def __init__(self, name: str, selector: GoalSelector, detector: Detector, camera: CameraConfig,
-                 map_config: MapConfig, policy_config: LocalPolicyConfig, config: NavigatorConfig):
+                 map_config: MapConfig, policy_config: LocalPolicyConfig, config: NavigatorConfig,
+                 recovery_config: RecoveryConfig | None = None):
         self.name = name
         self.selector = selector
         self.detector = detector
         self.camera = camera
         self.map_config = map_config
         self.config = config
-        self.policy = LocalPolicy(policy_config)
+        self.policy = LocalPolicy(policy_config, recovery=recovery_config)
         self.memory: _EpisodeMemory | None = None
 
     # -- Agent protocol ---------------------------------------------------------------------
@@ -131,14 +173,16 @@ class Navigator:
             m.failed = np.zeros(shape, bool)
             m.ignored_target = np.zeros(shape, bool)
             self.policy.reset(shape)
-        if m.last_pose is not None:
-            # The policy marks the patch ahead of a blocked forward step on its own collision map.
-            self.policy.observe_step((*self._rcf(m.last_pose), m.last_pose.yaw), (*self._rcf(pose), pose.yaw),
-                                     m.last_action)
+        if m.last_pose is not None and self.policy.recovery.observe_step(
+                self._rcf(m.last_pose), self._rcf(pose), m.last_action):
+            m.map.mark_collision(pose.x, pose.z, pose.yaw)  # before the update: the frame may not show it
         m.map.update(observation["depth"][..., 0], pose, self.detector.labels(observation))
         if self.config.record_frames:
             m.frames.append(observation["rgb"])
-        action = self._decide(observation, pose)
+        action, phase = self._decide(observation, pose)
+        if action != Action.STOP:
+            setattr(m.stats, f"steps_{phase}", getattr(m.stats, f"steps_{phase}") + 1)
+        m.steps += 1
         m.last_pose, m.last_action = pose, action
         return int(action)
 
@@ -154,16 +198,17 @@ class Navigator:
         g = self.memory.map.grid
         return (pose.z - g.z0) / g.cell_m, (pose.x - g.x0) / g.cell_m
 
-    def _decide(self, observation: dict, pose: Pose) -> Action:
+    def _decide(self, observation: dict, pose: Pose) -> tuple[Action, str]:
         m = self.memory
         target = self._target_goal()
         if target is not None:
             m.stats.target_detected = True
             if target.mask[self._rc(pose)]:
                 self._record_target_location()
-                return Action.STOP
+                return Action.STOP, "approach"
             if m.subgoal is None or m.subgoal.kind != "target":
-                m.subgoal, m.look_around_left = target, 0
+                self._set_subgoal(target, pose)
+                m.look_around_left = 0
             else:
                 m.subgoal.mask = target.mask  # the target region grows as more of it is seen
         if m.look_around_left > 0:
@@ -171,54 +216,103 @@ class Navigator:
                 m.lookarounds.append(self._rc(pose))
             m.look_around_left -= 1
             m.panorama.append((pose.yaw, observation))
-            return Action.TURN_RIGHT
-        action = self._pursue_subgoal(observation, pose)
-        if action is None and self.policy.state.escape_left == 0:
-            # Every subgoal failed: the mapped obstacles (and collision marks) seem to box the
-            # agent in, though it got here. Plan with a smaller clearance for a few steps.
+            return Action.TURN_RIGHT, "lookaround"
+        action, phase = self._pursue_subgoal(observation, pose)
+        if action is None and not self.policy.recovery.escaping:
+            # Every subgoal failed: the mapped obstacles seem to box the agent in, though it
+            # got here. Forget the collision marks (guesses) and plan with a smaller clearance
+            # for a few steps.
+            m.map.clear_collisions()
             self.policy.escape()
-            action = self._pursue_subgoal(observation, pose)
+            action, phase = self._pursue_subgoal(observation, pose)
         if action is not None:
             m.idle_turns = 0
-            return action
+            return action, "recovery" if self.policy.recovery.escaping and phase == "travel" else phase
         # Nothing to go to: turn in place so new views may open the map up; after a full turn
         # that opened nothing, the reachable space is exhausted and the agent gives up.
         m.idle_turns += 1
-        return Action.STOP if m.idle_turns > self.config.look_around_turns else Action.TURN_RIGHT
+        return (Action.STOP if m.idle_turns > self.config.look_around_turns else Action.TURN_RIGHT), "recovery"
 
-    def _pursue_subgoal(self, observation: dict, pose: Pose) -> Action | None:
-        """The action towards the current subgoal, choosing new ones (up to ``max_goal_attempts``)
-        as subgoals are reached or fail; None when no subgoal works."""
+    def _pursue_subgoal(self, observation: dict, pose: Pose) -> tuple[Action | None, str]:
+        """The action towards the current subgoal and its phase, choosing new subgoals (up to
+        ``max_goal_attempts``) as subgoals are reached, reviewed away or fail; (None, "") when
+        no subgoal works."""
         m = self.memory
         for _ in range(self.config.max_goal_attempts):
             if m.subgoal is None:
-                m.subgoal = self._choose(pose)
-                if m.subgoal is None:
+                subgoal = self._choose(pose)
+                if subgoal is None:
                     break
+                self._set_subgoal(subgoal, pose)
+            elif m.subgoal.kind != "target":
+                verdict = self.selector.review(self._context(pose), m.subgoal)
+                if verdict == "redecide":
+                    m.subgoal = None
+                    continue
+                if verdict == "arrived":
+                    finished, m.subgoal = m.subgoal, None
+                    if self._arrive(finished, observation, pose):
+                        return Action.TURN_RIGHT, "lookaround"
+                    continue
             # The target mask already holds the stop band: reaching it means reaching its cells.
             reach = 0.0 if m.subgoal.kind == "target" else None
             step = self.policy.act(m.map.obstacle_mask(), m.map.trail_mask(), m.subgoal.mask, self._rcf(pose), pose.yaw,
                                    window=m.map.explored_bbox(), reach_m=reach)
             if step.status == "moving":
-                return step.action
+                return step.action, "approach" if m.subgoal.kind == "target" else "travel"
             finished, m.subgoal = m.subgoal, None
             if step.status == "reached":
                 if finished.kind == "target":
                     self._record_target_location()
-                    return Action.STOP
-                if finished.look_around_on_arrival and not self._looked_around_near(pose):
-                    m.look_around_left = self.config.look_around_turns - 1
-                    m.panorama = [(pose.yaw, observation)]
-                    m.lookarounds.append(self._rc(pose))
-                    return Action.TURN_RIGHT
+                    return Action.STOP, "approach"
+                if self._arrive(finished, observation, pose):
+                    return Action.TURN_RIGHT, "lookaround"
             elif finished.kind == "target":
                 m.target_failures += 1
                 if m.target_failures >= self.config.max_target_attempts:
                     m.ignored_target |= self._nearest_target_region(pose)
                     m.target_failures = 0
             else:
-                m.failed |= finished.mask
-        return None
+                self._block(finished)
+        return None, ""
+
+    def _set_subgoal(self, subgoal: Subgoal, pose: Pose) -> None:
+        """Make ``subgoal`` current: its progress timeout starts now; logged for the decision log."""
+        m = self.memory
+        subgoal.origin_rc, subgoal.step = self._rc(pose), m.steps
+        m.subgoal = subgoal
+        self.policy.recovery.begin_goal()
+        m.stats.decisions += 1
+        m.stats.log.append({"step": m.steps, "pose": [pose.x, pose.z], "kind": subgoal.kind,
+                            "cell": None if subgoal.cell is None else list(subgoal.cell), "node": subgoal.node,
+                            "reason": subgoal.reason, **subgoal.log})
+
+    def _arrive(self, finished: Subgoal, observation: dict, pose: Pose) -> bool:
+        """Arrival at an exploration subgoal: start a LookAround (True) unless the subgoal asks
+        for none or one was already taken near here."""
+        m = self.memory
+        if not finished.look_around_on_arrival or self._looked_around_near(pose):
+            return False
+        m.look_around_left = self.config.look_around_turns - 1
+        m.panorama = [(pose.yaw, observation)]
+        m.lookarounds.append(self._rc(pose))
+        return True
+
+    def _block(self, finished: Subgoal) -> None:
+        """A subgoal failed: keep new subgoals ``failed_radius_m`` away from its cells (a node
+        that shifts by a cell must not be proposed again)."""
+        m = self.memory
+        radius = self.config.failed_radius_m / m.map.grid.cell_m
+        if finished.cell is not None:
+            m.failed |= disk_mask(m.failed.shape, finished.cell, radius)
+            return
+        rows, cols = np.nonzero(finished.mask)
+        if rows.size == 0:
+            return
+        pad = int(math.ceil(radius)) + 1
+        r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, m.failed.shape[0])
+        c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad + 1, m.failed.shape[1])
+        m.failed[r0:r1, c0:c1] |= ndimage.distance_transform_edt(~finished.mask[r0:r1, c0:c1]) <= radius
 
     def _looked_around_near(self, pose: Pose, last_only: bool = False) -> bool:
         """Whether the agent already turned a full circle within ``revisit_radius_m`` of here
@@ -229,36 +323,42 @@ class Navigator:
         spots = m.lookarounds[-1:] if last_only else m.lookarounds
         return any(math.hypot(r - row, c - col) <= radius for r, c in spots)
 
-    def _choose(self, pose: Pose) -> Subgoal | None:
+    def _context(self, pose: Pose) -> SelectionContext:
         m = self.memory
         # Farsight views must face out from where the agent is now: only the last look-around's,
         # and only when it was taken here.
         panorama = m.panorama if self._looked_around_near(pose, last_only=True) else []
-        ctx = SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, panorama,
-                               m.lookarounds, m.stats)
-        subgoal = self.selector.choose(ctx)
-        if subgoal is not None:
-            m.stats.decisions += 1
-        return subgoal
+        return SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, panorama,
+                                m.lookarounds, m.stats, m.steps, m.stats.decisions == 0)
+
+    def _choose(self, pose: Pose) -> Subgoal | None:
+        return self.selector.choose(self._context(pose))
 
     def _target_goal(self) -> Subgoal | None:
-        """Goal cells near the mapped target (None until enough of it is on the map)."""
+        """The stop band around the mapped target: cells within ``stop_distance_m`` of a target
+        cell measured around the map's walls (None until enough of the target is on the map)."""
         m = self.memory
         cells = m.map.category_mask(m.target) & ~m.ignored_target
         if np.count_nonzero(cells) < self.config.target_min_cells:
             return None
-        window = m.map.explored_bbox(margin_cells=int(math.ceil(self.config.stop_distance_m / m.map.grid.cell_m)) + 1)
-        near = ndimage.distance_transform_edt(~cells[window]) * m.map.grid.cell_m <= self.config.stop_distance_m
+        cell_m = m.map.grid.cell_m
+        rows, cols = np.nonzero(cells)
+        pad = int(math.ceil(self.config.stop_distance_m / cell_m)) + 2
+        h, w = cells.shape
+        window = np.s_[max(rows.min() - pad, 0):min(rows.max() + pad + 1, h),
+                       max(cols.min() - pad, 0):min(cols.max() + pad + 1, w)]
+        seeds = cells[window]
+        distance = fmm_distance(seeds, seeds | ~m.map.wall_mask(window), cell_m)
         mask = np.zeros_like(cells)
-        mask[window] = near
-        return Subgoal(mask, "target")
+        mask[window] = distance <= self.config.stop_distance_m
+        return Subgoal(mask, "target", reason="target on the map")
 
     def _nearest_target_region(self, pose: Pose) -> np.ndarray:
         """(H, W) bool: the connected region of target cells nearest the agent, the one a failed
         approach was heading for (other sightings of the category stay goals)."""
         m = self.memory
         cells = m.map.category_mask(m.target) & ~m.ignored_target
-        labels, n = ndimage.label(cells, structure=np.ones((3, 3), bool))
+        labels, n = ndimage.label(cells, structure=EIGHT)
         if n == 0:
             return cells
         rows, cols = np.nonzero(labels)

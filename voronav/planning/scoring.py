@@ -53,6 +53,7 @@ class ScoreResult:
     log: dict = field(default_factory=dict)
     prompt_tokens: int = 0
     completion_tokens: int = 0
+    llm_fallbacks: int = 0  # 1 when the scorer fell back instead of using a model answer
 
 
 class SemanticScorer(Protocol):

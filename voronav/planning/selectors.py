@@ -1,5 +1,6 @@
 """Goal selectors: how each agent picks its next exploration subgoal (paper 4.1 baselines
-and 3.3). They share the navigation loop of :mod:`voronav.planning.navigator`."""
+and 3.3), and when it re-decides. They share the navigation loop of
+:mod:`voronav.planning.navigator`."""
 
 from __future__ import annotations
 
@@ -8,21 +9,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from voronav.geometry.masks import disk_mask, point_mask
 from voronav.geometry.pose import wrap_angle
 from voronav.graph.config import RVGConfig
 from voronav.graph.objects_along_path import objects_along_path
-from voronav.graph.rvg import RVG, extract_rvg
-from voronav.planning.decision import decide
+from voronav.graph.rvg import RVG, ExploratoryPath, extract_rvg
+from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
-from voronav.planning.scoring import NeighborContext, PathObjectInfo, SemanticScorer
+from voronav.planning.scoring import NeighborContext, PathObjectInfo, ScoreResult, SemanticScorer
 
 
 @dataclass(frozen=True)
 class SelectorConfig:
-    """Goal-selection settings shared by the selectors (metres)."""
+    """Goal-selection settings shared by the selectors (metres, steps)."""
 
-    goal_radius_m: float = 0.3  # the trail passing this close to a node covers it (efficiency reward C)
+    trail_cover_m: float = 0.3  # the trail passing this close to a node covers it (efficiency reward C)
+    node_reach_m: float = 0.3  # the agent this close to an RVG node has reached it (Algorithm 1 line 16)
+    node_track_m: float = 0.5  # a node subgoal follows the graph's nearest node within this; none: re-decide
+    node_check_steps: int = 1  # the RVG is rebuilt for that review every this many steps
+    exhausted_radius_m: float = 0.6  # an exploratory node with a look-around this close leads nowhere new
+    # Frontier and L3MVN choose a new global goal this often, as SemExp and L3MVN do (every
+    # 25 steps); 0 = only on arrival or failure.
+    decision_interval_steps: int = 25
     frontier_min_cells: int = 4  # smaller frontier clusters are noise (L3MVN)
     frontier_obstacle_margin_m: float = 0.1  # frontier cells this close to obstacles are dropped
     min_goal_distance_m: float = 0.5  # goals nearer than this are already reached: skip them
@@ -33,23 +42,24 @@ class SelectorConfig:
     l3mvn_min_score: float = 0.3  # L3MVN: a frontier's score must reach this to beat the nearest ...
     l3mvn_margin: float = 0.1  # ... and exceed the runner-up by this
 
+    def __post_init__(self) -> None:
+        for name in ("trail_cover_m", "node_reach_m", "node_track_m", "exhausted_radius_m", "min_goal_distance_m",
+                     "frontier_obstacle_margin_m", "object_radius_m", "l3mvn_object_radius_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"SelectorConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in ("node_check_steps", "frontier_min_cells", "random_tries"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"SelectorConfig.{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.decision_interval_steps < 0:
+            raise ValueError(f"SelectorConfig.decision_interval_steps must be >= 0, got {self.decision_interval_steps!r}")
+        lo, hi = self.random_radius_m
+        if not 0 <= lo <= hi:
+            raise ValueError(f"SelectorConfig.random_radius_m must be (low, high) with 0 <= low <= high, got {self.random_radius_m!r}")
 
-def _point(shape: tuple[int, int], rc: tuple[int, int]) -> np.ndarray:
-    """(H, W) bool mask of one cell: a point subgoal (the local policy's reach decides arrival)."""
-    mask = np.zeros(shape, bool)
-    mask[rc] = True
-    return mask
 
-
-def _disk(shape: tuple[int, int], rc: tuple[int, int], radius_cells: float) -> np.ndarray:
-    """(H, W) bool disk of ``radius_cells`` around ``rc`` (clipped to the map)."""
-    r = int(math.ceil(radius_cells))
-    mask = np.zeros(shape, bool)
-    r0, r1 = max(rc[0] - r, 0), min(rc[0] + r + 1, shape[0])
-    c0, c1 = max(rc[1] - r, 0), min(rc[1] + r + 1, shape[1])
-    rows, cols = np.ogrid[r0:r1, c0:c1]
-    mask[r0:r1, c0:c1] = (rows - rc[0]) ** 2 + (cols - rc[1]) ** 2 <= radius_cells**2
-    return mask
+def _interval_review(subgoal: Subgoal, step: int, interval: int) -> str | None:
+    """SemExp / L3MVN rhythm: a new global goal every ``interval`` steps (0: never)."""
+    return "redecide" if interval > 0 and step - subgoal.step >= interval else None
 
 
 class RandomSelector:
@@ -68,12 +78,16 @@ class RandomSelector:
             a = ctx.rng.uniform(-math.pi, math.pi)
             rc = (int(round(ctx.agent_rc[0] + d * math.cos(a))), int(round(ctx.agent_rc[1] + d * math.sin(a))))
             if 0 <= rc[0] < shape[0] and 0 <= rc[1] < shape[1] and not explored[rc] and not ctx.failed[rc]:
-                return Subgoal(_point(shape, rc), "random", info={"rc": rc})
+                return Subgoal(point_mask(shape, rc), "random", cell=rc, reason="random unexplored point")
+        return None
+
+    def review(self, ctx: SelectionContext, subgoal: Subgoal) -> str | None:
         return None
 
 
 class FrontierSelector:
-    """Frontier exploration (Yamauchi 1997): the nearest frontier cluster by path distance."""
+    """Frontier exploration (Yamauchi 1997): the nearest frontier cluster by path distance,
+    re-chosen every ``decision_interval_steps``."""
 
     def __init__(self, config: SelectorConfig):
         self.config = config
@@ -99,14 +113,18 @@ class FrontierSelector:
         return sorted(out, key=lambda c: c[1])
 
     @staticmethod
-    def subgoal(ctx: SelectionContext, cells: np.ndarray, distance_m: float, **info) -> Subgoal:
+    def subgoal(ctx: SelectionContext, cells: np.ndarray, distance_m: float, reason: str, **log) -> Subgoal:
         mask = np.zeros(ctx.map.grid.shape, bool)
         mask[cells[:, 0], cells[:, 1]] = True
-        return Subgoal(mask, "frontier", info={"distance_m": distance_m, "cells": len(cells), **info})
+        return Subgoal(mask, "frontier", reason=reason,
+                       log={"distance_m": round(distance_m, 3), "cells": len(cells), **log})
 
     def choose(self, ctx: SelectionContext) -> Subgoal | None:
         candidates = self.candidates(ctx)
-        return self.subgoal(ctx, *candidates[0]) if candidates else None
+        return self.subgoal(ctx, *candidates[0], reason="nearest frontier") if candidates else None
+
+    def review(self, ctx: SelectionContext, subgoal: Subgoal) -> str | None:
+        return _interval_review(subgoal, ctx.step, self.config.decision_interval_steps)
 
 
 class L3MVNSelector:
@@ -114,7 +132,8 @@ class L3MVNSelector:
     model over the objects mapped within ``object_radius_m`` (2 m in L3MVN) of each cluster.
     Selection rule, our reading of L3MVN's thresholds: the best-scoring cluster wins when its
     score is at least ``l3mvn_min_score`` (0.3) and beats the runner-up by ``l3mvn_margin``
-    (0.1); otherwise the nearest cluster, as plain frontier exploration would."""
+    (0.1); otherwise the nearest cluster, as plain frontier exploration would. Like L3MVN, a
+    new goal every ``decision_interval_steps``."""
 
     def __init__(self, config: SelectorConfig, scorer: SemanticScorer):
         self.config = config
@@ -143,18 +162,21 @@ class L3MVNSelector:
         runner_up = scores[order[1]] if len(order) > 1 else 0.0
         semantic = scores[best] >= cfg.l3mvn_min_score and scores[best] - runner_up >= cfg.l3mvn_margin
         pick = best if semantic else 0
-        ctx.stats.log.append({"step_pose": [ctx.pose.x, ctx.pose.z], "frontiers": len(candidates),
-                              "scores": scores.tolist(), "chosen": pick, "rule": "semantic" if semantic else "nearest",
-                              **({"scorer": result.log} if result.log else {})})
-        return self.frontiers.subgoal(ctx, *candidates[pick], score=float(scores[pick]))
+        return self.frontiers.subgoal(ctx, *candidates[pick], reason="semantic" if semantic else "nearest frontier",
+                                      frontiers=len(candidates), scores=scores.round(4).tolist(),
+                                      **({"scorer": result.log} if result.log else {}))
+
+    def review(self, ctx: SelectionContext, subgoal: Subgoal) -> str | None:
+        return _interval_review(subgoal, ctx.step, self.config.decision_interval_steps)
 
 
-def _count_llm(ctx: SelectionContext, result) -> None:
+def _count_llm(ctx: SelectionContext, result: ScoreResult) -> None:
     """Add a scorer's language-model use to the episode's statistics."""
     ctx.stats.llm_calls += result.llm_calls
     ctx.stats.llm_tokens += result.llm_tokens
     ctx.stats.llm_prompt_tokens += result.prompt_tokens
     ctx.stats.llm_completion_tokens += result.completion_tokens
+    ctx.stats.llm_fallbacks += result.llm_fallbacks
 
 
 def _category_window(m, radius_m: float):
@@ -173,58 +195,114 @@ def _path_objects(m, objs, offset: np.ndarray) -> tuple[PathObjectInfo, ...]:
 
 
 class VoronoiSelector:
-    """VoroNav's global decision (paper 3.3): go to the neighbor node of the RVG with the
-    largest W = P + C + L, and look around on arrival. Without a scorer, L = 0 (the Voronoi
-    baseline). When the RVG offers no neighbor or no way into unexplored space, it falls back
-    to the nearest frontier, so exploration never stalls on a degenerate graph."""
+    """VoroNav's global decision (paper 3.3, Algorithm 1): go to the neighbor node of the RVG
+    with the largest W = P + C + L, and look around on arrival. Without a scorer, L = 0 (the
+    Voronoi baseline). The first decision of an episode goes to the nearest node (Algorithm 1
+    line 14); on the way, reaching any node of the current RVG re-decides there (line 16).
+    When the RVG offers no neighbor or no way into unexplored space, it falls back to the
+    nearest frontier, so exploration never stalls on a degenerate graph."""
 
     def __init__(self, config: SelectorConfig, rvg_config: RVGConfig, scorer: SemanticScorer | None = None):
         self.config = config
         self.rvg_config = rvg_config
         self.scorer = scorer
         self.fallback = FrontierSelector(config)
+        self._cached: tuple[object, int, RVG] | None = None  # (map, step, RVG): one extraction per step
+
+    def rvg(self, ctx: SelectionContext) -> RVG:
+        """The RVG of the agent's map at this step (extracted once per step)."""
+        if self._cached is not None and self._cached[0] is ctx.map and self._cached[1] == ctx.step:
+            return self._cached[2]
+        m = ctx.map
+        graph = extract_rvg(m.explored_mask(), m.obstacle_mask(), ctx.agent_rc, self.rvg_config)
+        self._cached = (ctx.map, ctx.step, graph)
+        return graph
+
+    # -- the decision, step by step ---------------------------------------------------------
 
     def choose(self, ctx: SelectionContext) -> Subgoal | None:
-        m = ctx.map
-        rvg = extract_rvg(m.explored_mask(), m.obstacle_mask(), ctx.agent_rc, self.rvg_config)
-        cell = m.grid.cell_m
-        near = self.config.min_goal_distance_m / cell
-        # Neighbors the agent already stands at (within the goal radius after node merging) are no subgoal.
-        neighbors = [n for n in rvg.neighbors if not ctx.failed[rvg.node(n).row, rvg.node(n).col]
-                     and math.hypot(rvg.node(n).row - ctx.agent_rc[0], rvg.node(n).col - ctx.agent_rc[1]) > near]
-        if rvg.empty or rvg.agent_node is None or not neighbors or not rvg.exploratory_paths:
+        rvg = self.rvg(ctx)
+        neighbors = self._usable_neighbors(ctx, rvg)
+        if rvg.agent_node is None or not neighbors or not rvg.exploratory_paths:
             return self._fallback(ctx, "no usable RVG neighbors" if rvg.exploratory_paths else "no exploratory path")
         agent = rvg.node(rvg.agent_node)
-        if math.hypot(agent.row - ctx.agent_rc[0], agent.col - ctx.agent_rc[1]) * cell > 2 * self.config.goal_radius_m \
+        if ctx.first_decision and self._distance_m(ctx, agent.row, agent.col) > self.config.node_reach_m \
                 and not ctx.failed[agent.row, agent.col]:
-            # Algorithm 1 line 14: first go to the nearest node and decide from there.
-            return Subgoal(_point(m.grid.shape, (agent.row, agent.col)), "node",
-                           look_around_on_arrival=True, info={"node": agent.id, "reason": "agent node"})
-        # A node counts as covered by the trajectory when the trail passed within the goal
-        # radius (arrival is judged with that radius, so the node cell itself may stay unpainted).
-        radius = self.config.goal_radius_m / cell
-        visited = m.trail_mask()
-        exhausted = self._exhausted(rvg, ctx.lookarounds, 2 * radius)
-        open_paths = {n: [p for p in rvg.paths_via(n) if p.target not in exhausted] for n in neighbors}
+            # Algorithm 1 line 14: the episode's first subgoal is the nearest node; decide from there.
+            return Subgoal(point_mask(ctx.map.grid.shape, (agent.row, agent.col)), "node", look_around_on_arrival=True,
+                           cell=(agent.row, agent.col), node=agent.id, reason="nearest node")
+        open_paths = self._open_paths(ctx, rvg, neighbors)
         if not any(open_paths.values()):
             return self._fallback(ctx, "every exploratory node already looked around from")
+        decision, result = self._rewards(ctx, rvg, neighbors, open_paths)
+        chosen = rvg.node(neighbors[decision.choice])
+        log = {"agent_node": agent.id, "neighbors": neighbors, "P": decision.exploration.tolist(),
+               "C": decision.efficiency.tolist(), "L": decision.semantic.round(4).tolist()}
+        if result is not None and result.log:
+            log["scorer"] = result.log
+        return Subgoal(point_mask(ctx.map.grid.shape, (chosen.row, chosen.col)), "node", look_around_on_arrival=True,
+                       cell=(chosen.row, chosen.col), node=chosen.id, reason="W = P + C + L", log=log)
+
+    def _distance_m(self, ctx: SelectionContext, row: float, col: float) -> float:
+        return math.hypot(row - ctx.agent_rc[0], col - ctx.agent_rc[1]) * ctx.map.grid.cell_m
+
+    def _usable_neighbors(self, ctx: SelectionContext, rvg: RVG) -> list[int]:
+        """Neighbors of the agent node that did not fail and that the agent does not already stand at."""
+        return [n for n in rvg.neighbors if not ctx.failed[rvg.node(n).row, rvg.node(n).col]
+                and self._distance_m(ctx, rvg.node(n).row, rvg.node(n).col) > self.config.min_goal_distance_m]
+
+    def _open_paths(self, ctx: SelectionContext, rvg: RVG, neighbors: list[int]) -> dict[int, list[ExploratoryPath]]:
+        """Per neighbor, its exploratory paths that do not end at an exhausted node."""
+        exhausted = self._exhausted(rvg, ctx.lookarounds, self.config.exhausted_radius_m / ctx.map.grid.cell_m)
+        return {n: [p for p in rvg.paths_via(n) if p.target not in exhausted] for n in neighbors}
+
+    def _rewards(self, ctx: SelectionContext, rvg: RVG, neighbors: list[int],
+                 open_paths: dict[int, list[ExploratoryPath]]) -> tuple[Decision, ScoreResult | None]:
+        """The hierarchical decision over ``neighbors``: P from the open exploratory paths, C from
+        the trail, L from the scorer (none for the Voronoi baseline); ties go to the shorter path."""
+        visited = ctx.map.trail_mask()
+        radius = self.config.trail_cover_m / ctx.map.grid.cell_m
         alpha = np.array([bool(open_paths[n]) for n in neighbors])
-        beta = np.array([not (visited & _disk(visited.shape, (rvg.node(n).row, rvg.node(n).col), radius)).any()
+        # A node counts as covered when the trail passed within trail_cover_m (the node cell
+        # itself may stay unpainted).
+        beta = np.array([not (visited & disk_mask(visited.shape, (rvg.node(n).row, rvg.node(n).col), radius)).any()
                          for n in neighbors])
         cost = np.array([min((p.length_m for p in open_paths[n]), default=math.inf) for n in neighbors])
         result = None
         if self.scorer is not None:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors))
             _count_llm(ctx, result)
-        decision = decide(alpha, beta, None if result is None else result.scores, tie_break=cost)
-        chosen = rvg.node(neighbors[decision.choice])
-        ctx.stats.log.append({
-            "step_pose": [ctx.pose.x, ctx.pose.z], "agent_node": agent.id, "neighbors": neighbors,
-            "P": decision.exploration.tolist(), "C": decision.efficiency.tolist(), "L": decision.semantic.tolist(),
-            "chosen": chosen.id, **({"scorer": result.log} if result is not None and result.log else {}),
-        })
-        return Subgoal(_point(m.grid.shape, (chosen.row, chosen.col)), "node",
-                       look_around_on_arrival=True, info={"node": chosen.id, "rvg": rvg})
+        return decide(alpha, beta, None if result is None else result.scores, tie_break=cost), result
+
+    # -- reviewing the current subgoal ------------------------------------------------------
+
+    def review(self, ctx: SelectionContext, subgoal: Subgoal) -> str | None:
+        """Algorithm 1 line 16 for node subgoals: "arrived" when the agent reaches a node of the
+        current RVG other than the one it decided at; "redecide" when the subgoal node is gone
+        from the graph (no node within ``node_track_m``); else the subgoal follows its node.
+        Frontier fallbacks are re-chosen at the frontier rhythm."""
+        cfg = self.config
+        if subgoal.kind != "node":
+            return _interval_review(subgoal, ctx.step, cfg.decision_interval_steps)
+        if (ctx.step - subgoal.step) % cfg.node_check_steps:
+            return None
+        rvg = self.rvg(ctx)
+        if rvg.empty:
+            return None
+        cell = ctx.map.grid.cell_m
+        nodes = np.array([(n.row, n.col) for n in rvg.nodes], dtype=float)
+        to_goal = np.hypot(*(nodes - subgoal.cell).T) * cell
+        k = int(np.argmin(to_goal))
+        if to_goal[k] > cfg.node_track_m:
+            return "redecide"
+        if to_goal[k] > 0:
+            subgoal.cell = (int(nodes[k, 0]), int(nodes[k, 1]))
+            subgoal.mask = point_mask(ctx.map.grid.shape, subgoal.cell)
+        to_agent = np.hypot(*(nodes - ctx.agent_rc).T) * cell
+        to_origin = np.hypot(*(nodes - subgoal.origin_rc).T) * cell
+        # reaching the subgoal itself is the local policy's to judge (with its reach)
+        reached = (to_agent <= cfg.node_reach_m) & (to_origin > cfg.node_track_m) & (to_goal > cfg.node_track_m)
+        return "arrived" if reached.any() else None
 
     @staticmethod
     def _exhausted(rvg: RVG, lookarounds: list[tuple[int, int]], radius_cells: float) -> set[int]:
@@ -239,7 +317,7 @@ class VoronoiSelector:
     def _fallback(self, ctx: SelectionContext, reason: str) -> Subgoal | None:
         subgoal = self.fallback.choose(ctx)
         if subgoal is not None:
-            subgoal.info["fallback"] = reason
+            subgoal.reason = f"fallback to the nearest frontier: {reason}"
         return subgoal
 
     def _contexts(self, ctx: SelectionContext, rvg: RVG, neighbors: list[int]) -> list[NeighborContext]:

@@ -1,8 +1,13 @@
 """Persistent cache of chat answers, so a rerun of an evaluation costs nothing and gives the
 same answers.
 
-One SQLite file, keyed by the SHA-256 of (model, messages, sampling parameters). A row holds
-the answer text and its token counts, nothing else: no API key, no headers, no URL. Each
+One SQLite file, keyed by the SHA-256 of (endpoint, model, messages, sampling parameters):
+an answer is replayed only to the endpoint that gave it, so two servers that serve a model of
+the same name do not share answers and a cache cannot hide a dead endpoint behind another's
+answers. Callers store only answers they could use (see ``OpenAIChatClient.complete``). A
+row holds the answer text and its token counts, nothing else: no API key, no headers, no URL
+(the endpoint is inside the hash only). The default file is
+``~/.cache/voronav/llm_responses.sqlite``; deleting it clears the cache. Each
 operation opens its own short-lived connection, so one cache object may be shared by
 threads and survives a fork; WAL mode and a busy timeout let parallel workers read and
 write the same file.
@@ -40,10 +45,11 @@ class CachedResponse:
     completion_tokens: int
 
 
-def cache_key(model: str, messages: list[dict], params: dict) -> str:
-    """Hex SHA-256 of the request content: the model name, the messages (role, content) and
-    the sampling parameters that change the answer (temperature, max_tokens, ...)."""
-    payload = json.dumps({"model": model, "messages": messages, "params": params},
+def cache_key(endpoint: str, model: str, messages: list[dict], params: dict) -> str:
+    """Hex SHA-256 of the request: the endpoint (base URL without credentials), the model
+    name, the messages (role, content) and every other request parameter, all of which can
+    change the answer (temperature, max_tokens, ...)."""
+    payload = json.dumps({"endpoint": endpoint, "model": model, "messages": messages, "params": params},
                          sort_keys=True, ensure_ascii=False, separators=(",", ":"))
     return hashlib.sha256(payload.encode("utf-8")).hexdigest()
 
@@ -92,14 +98,16 @@ class ResponseCache:
         self.hits += 1
         return CachedResponse(model=row[0], text=row[1], prompt_tokens=int(row[2]), completion_tokens=int(row[3]))
 
-    def put(self, key: str, response: CachedResponse) -> None:
+    def put(self, key: str, response: CachedResponse, *, replace: bool = False) -> None:
         """Store ``response`` under ``key``. The first answer stored wins, so parallel workers
-        that asked the same question all replay the same answer later."""
+        that asked the same question all replay the same answer later; ``replace``: overwrite
+        the stored answer (one its reader could not use)."""
         conn = self._connect()
         try:
             with conn:
                 conn.execute(
-                    "INSERT OR IGNORE INTO responses (key, model, text, prompt_tokens, completion_tokens, created) "
+                    f"INSERT OR {'REPLACE' if replace else 'IGNORE'} INTO responses "
+                    "(key, model, text, prompt_tokens, completion_tokens, created) "
                     "VALUES (?, ?, ?, ?, ?, ?)",
                     (key, response.model, response.text, int(response.prompt_tokens),
                      int(response.completion_tokens), time.time()),

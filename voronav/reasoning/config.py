@@ -22,16 +22,24 @@ class LLMConfig:
     file; a server at ``base_url`` may need none. ``cache_path``: SQLite file of cached
     answers (``~`` expanded), None for no cache. Prices are US dollars per 1,000 tokens,
     for cost estimates only (defaults: gpt-3.5-turbo-0125, the paper's model family).
+
+    Failing requests (see the README's "When the language model fails"): rate limits, server
+    errors, timeouts and refused connections are retried up to ``max_retries`` times with
+    exponential backoff, but never once ``give_up_after_s`` seconds have passed since the
+    request's first try; a request still failing then stops the run. ``connect_timeout_s``
+    is kept short so an unreachable host is noticed in seconds, not after ``timeout_s``.
     """
 
     backend: str = OFFLINE_BACKEND
     base_url: str | None = None
     api_key_env: str = "OPENAI_API_KEY"
     cache_path: str | None = "~/.cache/voronav/llm_responses.sqlite"
-    timeout_s: float = 60.0  # per HTTP request
+    timeout_s: float = 60.0  # per HTTP request, for the whole answer
+    connect_timeout_s: float = 5.0  # per HTTP request, to open the connection
     max_retries: int = 4  # further tries after a rate limit, 5xx, timeout or connection error
     backoff_s: float = 1.0  # wait before the first retry; doubles each retry (with jitter)
     backoff_max_s: float = 30.0  # longest wait between two tries
+    give_up_after_s: float = 45.0  # no retry starts later than this after a request's first try
     temperature: float = 0.0
     max_tokens: int = 512  # per answer
     price_prompt_per_1k: float = 0.0005
@@ -45,7 +53,8 @@ class LLMConfig:
                 f"LLMConfig.backend: expected {OFFLINE_BACKEND!r} or 'openai:MODEL' (e.g. 'openai:gpt-4o-mini'), "
                 f"got {self.backend!r}"
             )
-        positive = {"timeout_s": self.timeout_s, "backoff_max_s": self.backoff_max_s}
+        positive = {"timeout_s": self.timeout_s, "connect_timeout_s": self.connect_timeout_s,
+                    "backoff_max_s": self.backoff_max_s, "give_up_after_s": self.give_up_after_s}
         for name, value in positive.items():
             if not (value > 0 and math.isfinite(value)):
                 raise ValueError(f"LLMConfig.{name}: expected a positive number of seconds, got {value!r}")

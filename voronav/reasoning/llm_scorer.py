@@ -5,7 +5,10 @@ into a short scene description per neighbor (the path description); (2) a captio
 describes the look-around view facing each neighbor (the farsight description); (3) one
 request gives, per neighbor, the probability that the target lies that way. Answers that
 cannot be read are asked for once more; what still cannot be read falls back (raw object
-lists for descriptions, 0.5 for probabilities), and the log says so.
+lists for descriptions, 0.5 for probabilities), and the log says so. A decision with any
+such fallback counts in ``ScoreResult.llm_fallbacks`` (and so in the episode's record). An
+endpoint that answers nothing (:class:`LLMEndpointError`) is raised, never fallen back on:
+that would silently turn every decision into a tie.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from voronav.errors import FatalError
 from voronav.planning.scoring import NeighborContext, ScoreResult
 from voronav.reasoning import prompts
 from voronav.reasoning.llm_client import ChatClient, ChatResponse, LLMError
@@ -22,10 +26,6 @@ from voronav.reasoning.parsing import ParseResult, parse_descriptions, parse_pro
 
 if TYPE_CHECKING:
     from voronav.perception.captioner import Captioner
-
-# HTTP statuses that mean the endpoint will refuse every request (bad key, no access,
-# unknown model): raised, since falling back would silently turn every decision into a tie.
-_FATAL_STATUSES = (401, 403, 404)
 
 
 @dataclass
@@ -64,7 +64,10 @@ class LLMScorer:
     ``completion_tokens``, ``cached_tokens``) and holds every prompt and answer: ``path``
     and ``decision`` (prompt, answers, repairs, errors, values read), ``farsight`` (captions),
     ``scores``; ``filled`` lists areas given ``fallback_score``, ``fallback`` is True when
-    all were, ``repairs`` what had to be fixed in the answers.
+    all were, ``repairs`` what had to be fixed in the answers. ``ScoreResult.llm_fallbacks``
+    is 1 when the decision used a fallback anywhere (an area given ``fallback_score`` after
+    a decision request, or raw object lists for a path description), else 0; a decision
+    that sends no request (nothing known about any area) is no fallback.
     """
 
     def __init__(self, client: ChatClient, captioner: Captioner | None = None, *, use_path: bool = True,
@@ -100,9 +103,11 @@ class LLMScorer:
                                       prompts.probabilities_format(ids), tally, log)
         filled = [a for a in ids if a not in probabilities]
         scores = np.array([probabilities.get(a, self.fallback_score) for a in ids], dtype=float)
+        fell_back = bool(known and filled) or bool(log.get("path", {}).get("raw_object_lists"))
         log.update(
             scores={a: float(s) for a, s in zip(ids, scores)},
             fallback=len(filled) == n,
+            fell_back=fell_back,
             filled=filled,
             repairs=[f"{name}: {r}" for name in ("path", "decision") for r in log.get(name, {}).get("repairs", [])],
             network_calls=tally.network_calls, cache_hits=tally.cache_hits,
@@ -110,7 +115,8 @@ class LLMScorer:
             cached_tokens=tally.cached_tokens,
         )
         return ScoreResult(scores, llm_calls=tally.calls, llm_tokens=tally.prompt_tokens + tally.completion_tokens,
-                           log=log, prompt_tokens=tally.prompt_tokens, completion_tokens=tally.completion_tokens)
+                           log=log, prompt_tokens=tally.prompt_tokens, completion_tokens=tally.completion_tokens,
+                           llm_fallbacks=int(fell_back))
 
     def _path_texts(self, ids: list[str], neighbors: list[NeighborContext], tally: _Tally, log: dict) -> list[str]:
         """Path description per area; areas with no mapped objects get NO_OBJECTS_TEXT and
@@ -140,13 +146,18 @@ class LLMScorer:
              answer_format: str, tally: _Tally, log: dict) -> dict:
         """Send ``messages``, read the answer with ``parse``; on a problem ask once more.
         Returns the values read (possibly for only some areas); records the exchange in
-        ``log[name]``. A transient client failure leaves the values empty."""
+        ``log[name]``. Only answers that parse completely are cached. A request refused for
+        its content leaves the values empty; an endpoint failure is raised."""
         entry: dict = {"prompt": messages[-1]["content"], "answers": [], "cached": [], "repairs": [], "errors": []}
         log[name] = entry
         values: dict = {}
+
+        def complete(text: str) -> bool:
+            return parse(text, ids).ok
+
         try:
             for attempt in range(2):
-                response = self.client.complete(messages, max_tokens=self.max_tokens)
+                response = self.client.complete(messages, max_tokens=self.max_tokens, cacheable=complete)
                 tally.add(response)
                 parsed = parse(response.text, ids)
                 entry["answers"].append(response.text)
@@ -159,7 +170,7 @@ class LLMScorer:
                 messages = prompts.correction_messages(messages, response.text, parsed.errors, answer_format)
                 entry["correction"] = messages[-1]["content"]
         except LLMError as exc:
-            if exc.status in _FATAL_STATUSES:
+            if isinstance(exc, FatalError):
                 raise
             entry["error"] = str(exc)
         entry["values"] = values

@@ -18,6 +18,9 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 _MAX_DEPTH = 16  # deeper nesting than any answer we ask for; bounds the recursion on garbage
+# Plain numbers are percentages when they sum to 100 within this: models round each value.
+_PERCENT_SUM_TOLERANCE = 10.0
+_OVERSHOOT = 1e-6  # a probability printed as 1.0000001 is 1, not an error
 _NUMBER = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?")
 _LEADING_NUMBER = re.compile(r"\s*([-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)\s*(%|percent)?", re.IGNORECASE)
 _QUOTES = {'"': '"', "'": "'", "\u201c": "\u201d", "\u2018": "\u2019"}
@@ -356,9 +359,13 @@ def parse_probabilities(text: str, area_ids: Sequence[str]) -> ParseResult:
     """One probability in [0, 1] per area id from an answer like
     ``{"probabilities": {"A": 0.7, "B": 0.2}}`` (or the bare mapping, or records).
 
-    Numbers written with % are divided by 100. When some plain value exceeds 1 and all are
-    at most 100, the answer is read as percentages; otherwise values are clipped to [0, 1].
-    Without any JSON, ``"Area A: 0.7"`` pairs in prose are read. Never raises."""
+    Numbers written with % are divided by 100. Plain numbers above 1 are read as percentages
+    only when the answer is clearly in percent: every plain value in [0, 100] and all values
+    as written summing to 100 (within ``_PERCENT_SUM_TOLERANCE``); one scale for all, so the
+    ranking is kept. Otherwise a plain value above 1 is no probability (an error, so the
+    caller can ask again) rather than clipped, which would tie it with every other; values
+    below 0 are clipped to 0. Without any JSON, ``"Area A: 0.7"`` pairs in prose are read.
+    Never raises."""
     area_ids = list(area_ids)
     if not isinstance(text, str):
         return ParseResult({}, errors=[f"expected the answer text, got {type(text).__name__}"])
@@ -381,16 +388,19 @@ def parse_probabilities(text: str, area_ids: Sequence[str]) -> ParseResult:
     if any(percent for _, percent in written.values()):
         repairs.append("read values written with % as percentages")
     plain = [number for number, percent in written.values() if not percent]
-    plain_scale = 1.0
-    if any(v > 1.0 for v in plain) and all(v <= 100.0 for v in plain):
-        plain_scale = 0.01
-        repairs.append("read values above 1 as percentages")
+    as_percent = (any(v > 1.0 for v in plain) and all(0.0 <= v <= 100.0 for v in plain)
+                  and abs(sum(number for number, _ in written.values()) - 100.0) <= _PERCENT_SUM_TOLERANCE)
+    if as_percent:
+        repairs.append("read values above 1 as percentages (they sum to 100)")
     probabilities = {}
     for area in area_ids:
         if area not in written:
             continue
         number, percent = written[area]
-        v = number / 100.0 if percent else number * plain_scale
+        v = number / 100.0 if percent or as_percent else number
+        if v > 1.0 + _OVERSHOOT:
+            errors.append(f"area {area}: {number:g} is not a probability in [0, 1]")
+            continue
         probabilities[area] = min(1.0, max(0.0, v))
         if probabilities[area] != v:
             repairs.append(f"clipped area {area} from {v:g} to {probabilities[area]:g}")

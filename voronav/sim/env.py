@@ -8,6 +8,16 @@ float32 heading change since the start in radians, positive to the left (Habitat
 sign), ``objectgoal`` (1,) int64 task category id, plus ``instance`` (H, W) int32 and
 ``pose`` (4,) float32 world (x, z, yaw, tilt).
 
+Frames cost what their readers read. Whoever builds the env may name the pixels read in
+every frame (``pixels``, e.g. those the agent's map keeps, one per k x k block: see
+:class:`~voronav.sim.renderer.PixelGrid`); each step then casts only their rays, the
+frames' other pixels hold 0 (depth: no reading; semantic, instance: nothing hit) and rgb
+is black, until a reader asks for more with :func:`frames_at` (the captioners, the image
+detectors, the harness's sighting check). Those are cast then, from the observation's own
+pose, so they equal a full frame's; rgb, read only as a whole image, comes with the whole
+frame. ``EnvConfig.full_frames`` (or no ``pixels``) casts every pixel of every frame, rgb
+included, instead; the results do not change.
+
 Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 LookUp,
 5 LookDown. Another backend (Habitat) can implement the same reset/step contract.
 """
@@ -15,6 +25,7 @@ Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 Loo
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import gymnasium
@@ -29,11 +40,12 @@ from voronav.sim.categories import GOAL_TASK_IDS, LabelVocabulary
 from voronav.sim.episodes import Episode, EpisodeConfig, GoalDistanceCache
 from voronav.sim.house import House
 from voronav.sim.navgrid import try_move
-from voronav.sim.renderer import Frame, Renderer
+from voronav.sim.renderer import Frame, PixelGrid, RaySet, Renderer
 from voronav.sim.scene import build_scene_mesh
 
 STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = Action
 ACTION_NAMES = tuple(a.name.lower() for a in Action)
+EVERY_PIXEL = PixelGrid()
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,10 @@ class EnvConfig:
     # Habitat's ObjectNav reward: progress in geodesic distance + slack per step + success bonus.
     slack_reward: float = -0.01
     success_reward: float = 2.5
+    # Cast every pixel of every frame, RGB included, even where the env knows which pixels
+    # are read (see the module doc). The results are the same, only slower: for comparison,
+    # and for readers that take the frames without asking through frames_at.
+    full_frames: bool = False
 
 
 def label_vocabulary() -> LabelVocabulary:
@@ -75,12 +91,43 @@ class EpisodeState:
     collided: bool = False
 
 
+class Observation(dict):
+    """An observation of :class:`ObjectNavEnv`: a dict with the names of the module doc whose
+    frames may hold only some of their pixels so far, those of the grids in ``cast_grids``.
+
+    :meth:`cast` (what :func:`frames_at` calls) casts more of them from this observation's
+    pose, also steps later, into the same arrays; pixels already cast never change.
+    """
+
+    def __init__(self, values: dict, env: ObjectNavEnv, pose: Pose, frame: Frame, cast: frozenset[PixelGrid]):
+        super().__init__(values)
+        self._env, self._pose, self._frame = env, pose, frame
+        self.cast_grids = cast
+
+    def cast(self, grid: PixelGrid) -> Observation:
+        """This observation, with the pixels of ``grid`` cast in its frames (every pixel: rgb too)."""
+        if grid not in self.cast_grids and EVERY_PIXEL not in self.cast_grids:
+            rays = self._env._missing_rays(self.cast_grids, frozenset({grid}))
+            self._env.renderer.fill(self._frame, self._pose, rays)
+            self.cast_grids = frozenset({EVERY_PIXEL}) if grid == EVERY_PIXEL else self.cast_grids | {grid}
+        return self
+
+
+def frames_at(observation: Mapping, grid: PixelGrid = EVERY_PIXEL) -> Mapping:
+    """``observation`` with at least the pixels of ``grid`` in its frames (every pixel by
+    default): what a reader of pixels the env does not cast every step asks for first. An
+    :class:`Observation` casts the missing rays now; any other mapping (full frames from
+    another backend) is returned as it is."""
+    return observation.cast(grid) if isinstance(observation, Observation) else observation
+
+
 class ObjectNavEnv(gymnasium.Env):
     """ObjectNav in one house. Pass the episode with ``reset(options={"episode": ep})``.
 
     Building an env costs a scene mesh, a BVH and the navigable grid, so make one per house
     and run all of that house's episodes in it. ``goal_cache`` may be shared between envs
-    (it keys its grids and fields by house id).
+    (it keys its grids and fields by house id). ``pixels``: the pixel grids read in every
+    frame, the only ones cast each step (see the module doc); None casts every pixel.
     """
 
     metadata = {"render_modes": ["rgb_array"]}
@@ -91,6 +138,7 @@ class ObjectNavEnv(gymnasium.Env):
         config: EnvConfig | None = None,
         episode_config: EpisodeConfig | None = None,
         goal_cache: GoalDistanceCache | None = None,
+        pixels: Sequence[PixelGrid] | None = None,
     ):
         self.house = house
         self.config = config or EnvConfig()
@@ -116,7 +164,11 @@ class ObjectNavEnv(gymnasium.Env):
                 "pose": spaces.Box(-np.inf, np.inf, (4,), np.float32),
             }
         )
-        self.last_frame: Frame | None = None
+        # The grids cast at every step (EVERY_PIXEL: full frames), and the rays of the pixels
+        # one grid adds to others already cast: a few combinations recur every step.
+        self.pixels = frozenset({EVERY_PIXEL} if self.config.full_frames or pixels is None else pixels)
+        self._rays: dict[tuple[frozenset[PixelGrid], frozenset[PixelGrid]], RaySet] = {}
+        self._observation: Observation | None = None
 
     # -- gymnasium API ---------------------------------------------------------------------
 
@@ -170,22 +222,39 @@ class ObjectNavEnv(gymnasium.Env):
         return self._observe(), float(reward), s.stopped, truncated, self._info()
 
     def render(self) -> np.ndarray | None:
-        return None if self.last_frame is None else self.last_frame.rgb
+        """The current view's (H, W, 3) uint8 RGB frame (cast in full on demand), None before reset."""
+        return None if self._observation is None else self._observation.cast(EVERY_PIXEL)["rgb"]
 
     # -- helpers ---------------------------------------------------------------------------
+
+    def _missing_rays(self, cast: frozenset[PixelGrid], grids: frozenset[PixelGrid]) -> RaySet:
+        """The rays of the pixels of ``grids`` that those of ``cast`` lack, or of every pixel when
+        ``grids`` hold them all (kept: the same few combinations recur every step)."""
+        key = (cast, grids)
+        if key not in self._rays:
+            if EVERY_PIXEL in grids:  # whole frames are cast whole: rgb is shaded for those only
+                self._rays[key] = self.renderer.rays(None)
+            else:
+                want, have = self._pixel_index(grids), self._pixel_index(cast)
+                self._rays[key] = self.renderer.rays(want[~np.isin(want, have)])
+        return self._rays[key]
+
+    def _pixel_index(self, grids: frozenset[PixelGrid]) -> np.ndarray:
+        """Sorted flat indices (row * width + col) of the pixels of any of ``grids``."""
+        cam = self.config.camera
+        return np.unique(np.concatenate([np.empty(0, np.int64)] + [g.index(cam.height, cam.width) for g in grids]))
 
     def _distance_to_goal(self, pose: Pose) -> float:
         return self.goal_cache.distance_to_goal(self.house, self.state.episode.object_category, pose.x, pose.z)
 
-    def _observe(self) -> dict:
+    def _observe(self) -> Observation:
         s = self.state
-        frame = self.renderer.render(s.pose)
-        self.last_frame = frame
+        frame = self.renderer.render(s.pose, self._missing_rays(frozenset(), self.pixels))
         dx, dz = s.pose.x - s.start.x, s.pose.z - s.start.z
         fx, fz = s.start.forward
         forward = dx * fx + dz * fz
         right = dx * fz - dz * fx  # right = (cos yaw, -sin yaw) = (fz, -fx)
-        return {
+        self._observation = Observation({
             "rgb": frame.rgb,
             "depth": frame.depth[..., None],
             "semantic": frame.semantic,
@@ -194,7 +263,8 @@ class ObjectNavEnv(gymnasium.Env):
             "compass": np.array([-wrap_angle(s.pose.yaw - s.start.yaw)], dtype=np.float32),
             "objectgoal": np.array([GOAL_TASK_IDS[s.episode.object_category]], dtype=np.int64),
             "pose": np.array([s.pose.x, s.pose.z, s.pose.yaw, s.pose.tilt], dtype=np.float32),
-        }
+        }, self, s.pose, frame, self.pixels)
+        return self._observation
 
     def _info(self) -> dict:
         s = self.state

@@ -9,7 +9,7 @@ File layout (what habitat-lab's ``ObjectNavDatasetV1.to_json`` writes, ``.json``
                             "closest_goal_object_id": "Bed|4|0"},
                    "goals": []}, ...],
      "goals_by_category": {"house|0_bed": [{"object_id": ..., "object_name": ...,
-                   "object_category": "bed", "position": [x, y, z],
+                   "object_name_id": k, "object_category": "bed", "position": [x, y, z],
                    "view_points": [{"agent_state": {"position": [x, 0.0, z],
                                                     "rotation": [qx, qy, qz, qw]},
                                     "iou": null}, ...]}, ...]},
@@ -18,7 +18,10 @@ File layout (what habitat-lab's ``ObjectNavDatasetV1.to_json`` writes, ``.json``
      "voronav": {"seed": S, "episode_config": {...}}}
 
 As in Habitat, ``goals`` is empty and readers look goals up under
-``<basename of scene_id>_<category>`` (:func:`goals_key`). ``scene_id`` is the house id.
+``<basename of scene_id>_<category>`` (:func:`goals_key`); ``goals_by_category`` holds only
+the keys some episode uses. ``scene_id`` is the house id. ``object_name_id`` is the goal
+object's instance id (``k + 1`` for the house's k-th object, as in ``obs["instance"]``),
+the integer habitat-lab's OBJECT_ID goal spec reads.
 ``iou`` is null: view points are not checked for visibility. The ``voronav`` block (seed and
 sampling config) is ours; Habitat ignores it.
 
@@ -207,18 +210,21 @@ class ViewPoint:
 
 @dataclass(frozen=True)
 class ObjectGoal:
-    """One goal object: ProcTHOR object id, asset id as name, category, box centre (x, y, z)."""
+    """One goal object: ProcTHOR object id, asset id as name, category, box centre (x, y, z),
+    and its instance id ``object_name_id`` (None in files written before it existed)."""
 
     object_id: str
     object_name: str
     object_category: str
     position: tuple[float, float, float]
     view_points: tuple[ViewPoint, ...]
+    object_name_id: int | None = None
 
     def to_dict(self) -> dict:
         return {
             "object_id": self.object_id,
             "object_name": self.object_name,
+            "object_name_id": self.object_name_id,
             "object_category": self.object_category,
             "position": list(self.position),
             "view_points": [v.to_dict() for v in self.view_points],
@@ -228,12 +234,16 @@ class ObjectGoal:
     def from_dict(d: Any, where: str = "") -> ObjectGoal:
         wv = _where(where, "view_points")
         vps = _list(_get(d, "view_points", where), wv)
+        name_id = d.get("object_name_id")
+        if name_id is not None and (isinstance(name_id, bool) or not isinstance(name_id, int)):
+            raise EpisodeFileError(f"{_where(where, 'object_name_id')}: expected an integer, got {name_id!r}")
         return ObjectGoal(
             object_id=_string(_get(d, "object_id", where), _where(where, "object_id")),
             object_name=_string(_get(d, "object_name", where), _where(where, "object_name")),
             object_category=_string(_get(d, "object_category", where), _where(where, "object_category")),
             position=_floats(_get(d, "position", where), 3, _where(where, "position")),
             view_points=tuple(ViewPoint.from_dict(v, f"{wv}[{i}]") for i, v in enumerate(vps)),
+            object_name_id=name_id,
         )
 
 
@@ -490,7 +500,7 @@ def _rounded(values, decimals: int) -> tuple:
     return tuple(map(tuple, arr.tolist())) if arr.ndim == 2 else tuple(arr.tolist())
 
 
-def _object_goal(goals: GoalSet, i: int, stride: int) -> ObjectGoal:
+def _object_goal(goals: GoalSet, i: int, stride: int, instance_id: int) -> ObjectGoal:
     obj, mask = goals.objects[i], goals.object_view_points[i]
     rows, cols = np.nonzero(mask)
     keep = (rows % stride == 0) & (cols % stride == 0)
@@ -501,14 +511,15 @@ def _object_goal(goals: GoalSet, i: int, stride: int) -> ObjectGoal:
     # each view point faces the object
     rotations = _rounded(yaws_to_quaternions(np.arctan2(obj.center[0] - xs, obj.center[2] - zs)), _ROT_DECIMALS)
     view_points = tuple(ViewPoint(p, q) for p, q in zip(positions, rotations))
-    return ObjectGoal(obj.id, obj.asset_id, goals.category, _rounded(obj.center, _POS_DECIMALS), view_points)
+    return ObjectGoal(obj.id, obj.asset_id, goals.category, _rounded(obj.center, _POS_DECIMALS), view_points,
+                      object_name_id=instance_id)
 
 
 def sample_house_episodes(
     house: House, per_house: int, seed: int, cache: GoalDistanceCache
 ) -> tuple[list[Episode], dict[str, tuple[ObjectGoal, ...]]]:
     """Up to ``per_house`` episodes in one house (none when no goal category is reachable within
-    the distance bounds) and the house's goals by :func:`goals_key`.
+    the distance bounds) and, by :func:`goals_key`, the goals of the categories they use.
 
     Each episode picks a category uniformly among the eligible ones (view points reachable from
     a start cell within the distance bounds), a start cell uniformly among the navigable cells
@@ -519,15 +530,7 @@ def sample_house_episodes(
     rng = _house_rng(seed, house.id)
     navgrid = cache.navgrid(house)
     allowed = navgrid.largest_component() if config.start_in_largest_component else navgrid.navigable
-    goals_by_key: dict[str, tuple[ObjectGoal, ...]] = {}
-    pending: list[GoalSet] = []  # categories not yet found ineligible
-    for category in GOAL_CATEGORIES:
-        goals = cache.goals(house, category)
-        if goals.objects:
-            goals_by_key[goals_key(house.id, category)] = tuple(
-                _object_goal(goals, i, config.view_point_stride_cells) for i in range(len(goals.objects))
-            )
-            pending.append(goals)
+    pending: list[GoalSet] = [g for g in (cache.goals(house, c) for c in GOAL_CATEGORIES) if g.objects]
     starts: dict[str, np.ndarray] = {}  # category -> flat indices of its start cells
     episodes = []
     for i in range(per_house):
@@ -559,6 +562,15 @@ def sample_house_episodes(
                 euclidean_distance=round(math.hypot(closest.center[0] - x, closest.center[2] - z), _POS_DECIMALS),
                 closest_goal_object_id=closest.id,
             )
+        )
+    # Goals only of the categories drawn: Habitat readers expect no keys that no episode uses.
+    instance_ids = {o.id: k + 1 for k, o in enumerate(house.objects)}  # as the renderer numbers instances
+    goals_by_key = {}
+    for category in dict.fromkeys(e.object_category for e in episodes):
+        goals = cache.goals(house, category)
+        goals_by_key[goals_key(house.id, category)] = tuple(
+            _object_goal(goals, i, config.view_point_stride_cells, instance_ids[o.id])
+            for i, o in enumerate(goals.objects)
         )
     return episodes, goals_by_key
 

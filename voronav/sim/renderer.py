@@ -9,6 +9,12 @@ Semantic and instance ids are reported for every hit, also nearer than ``min_dep
 or beyond ``max_depth_m`` (as Habitat's semantic sensor does); only depth is zeroed
 outside that range. Pixels that hit nothing are label 0, instance 0, depth 0, black.
 
+A frame can also be cast at some of its pixels only (:class:`PixelGrid`, :class:`RaySet`):
+each pixel's ray, and so its depth, label and instance, are those of the full frame
+exactly (the same float32 arithmetic per ray, and Embree traces every ray on its own), and
+the pixels not cast hold those of a miss (0). RGB is shaded for whole frames only (its
+readers, image models and videos, take whole images), so it stays black in such a cast.
+
 embreex traces the rays of one ``run`` call serially on the calling thread (Embree's
 TBB threads only build the BVH once, when the scene is committed), so a frame costs one
 core.
@@ -46,6 +52,26 @@ class ShadingConfig:
             raise ValueError(f"ShadingConfig.levels must be >= 2, got {self.levels}")
 
 
+@dataclass(frozen=True)
+class PixelGrid:
+    """The pixels (row, col) = (offset + stride * i, offset + stride * j) of a frame: what a
+    reader that keeps every ``stride``-th pixel of each row and column reads. The semantic
+    map with downscale k reads ``PixelGrid(k, k // 2)``; ``PixelGrid()`` is every pixel."""
+
+    stride: int = 1
+    offset: int = 0
+
+    def __post_init__(self) -> None:
+        if self.stride < 1 or self.offset < 0:
+            raise ValueError(f"PixelGrid needs stride >= 1 and offset >= 0, got {self.stride}, {self.offset}")
+
+    def index(self, height: int, width: int) -> np.ndarray:
+        """Sorted flat indices (row * width + col, int64) of the grid's pixels in a height x width frame."""
+        rows = np.arange(self.offset, height, self.stride)
+        cols = np.arange(self.offset, width, self.stride)
+        return (rows[:, None] * width + cols[None, :]).ravel()
+
+
 @dataclass
 class Frame:
     """One rendered view.
@@ -55,6 +81,9 @@ class Frame:
         outside [min_depth_m, max_depth_m].
     semantic : (H, W) int32 semantic label ids (0 = nothing hit), for every hit.
     instance : (H, W) int32 instance ids (0 = structure or nothing; k + 1 = object k).
+
+    Frames cast at some pixels only hold, at the others, what a miss gives (0), and a
+    black rgb (see the module doc).
     """
 
     rgb: np.ndarray
@@ -63,13 +92,39 @@ class Frame:
     instance: np.ndarray
 
 
+class RaySet:
+    """The camera-frame rays of some pixels of a frame, with the work buffers to trace them
+    (a :class:`Renderer` makes them, see :meth:`Renderer.rays`; not for two threads at once).
+
+    pixels : (n,) int64 sorted flat pixel indices (row * width + col), or None for every
+        pixel in row-major order.
+    """
+
+    def __init__(self, pixels: np.ndarray | None, u: np.ndarray, v: np.ndarray, inv_len: np.ndarray):
+        n = len(u)
+        self.pixels = pixels
+        self.u, self.v = u, v  # (n,) float32 camera-frame x (right) and y (down) of the rays (z = 1)
+        self.inv_len = inv_len  # (n,) float32 1 / |ray|
+        # Every ray starts at the camera: an (n, 3) view of one point (stride 0) instead of
+        # n copies refilled per frame. embreex needs a writable float32 buffer.
+        self.origin = np.zeros(3, dtype=np.float32)
+        self.origins = as_strided(self.origin, shape=(n, 3), strides=(0, self.origin.itemsize), writeable=True)
+        self.dirs = np.empty((n, 3), dtype=np.float32)
+        self.tmp = np.empty(n, dtype=np.float32)
+        self.shade = np.empty(n, dtype=np.float32)
+        self.lut_index = np.empty(n, dtype=np.int32)
+
+    def __len__(self) -> int:
+        return len(self.u)
+
+
 class Renderer:
     """Renders frames of one scene mesh with one camera.
 
     The camera sits ``camera.height_m`` above the floor at the agent's (x, z), turned by
     :func:`~voronav.geometry.camera.camera_axes` (pose.yaw, pose.tilt). Per-pixel rays
-    and work buffers are allocated once here and reused by :meth:`render`, so one
-    Renderer must not render from two threads at once.
+    and work buffers are allocated once (per :class:`RaySet`) and reused, so one Renderer
+    must not render from two threads at once.
     """
 
     def __init__(self, mesh: SceneMesh, camera: CameraConfig, shading: ShadingConfig = ShadingConfig()):
@@ -81,11 +136,11 @@ class Renderer:
         self._scene = EmbreeScene()
         TriangleMesh(self._scene, mesh.vertices.astype(np.float32), mesh.triangles.astype(np.int32))
 
-        n = camera.width * camera.height
-        rays = pixel_rays(camera).reshape(n, 3)
-        self._ray_u = np.ascontiguousarray(rays[:, 0], dtype=np.float32)  # camera-frame x (z = 1)
-        self._ray_v = np.ascontiguousarray(rays[:, 1], dtype=np.float32)  # camera-frame y (down)
+        rays = pixel_rays(camera).reshape(-1, 3)
+        self._ray_u = np.ascontiguousarray(rays[:, 0], dtype=np.float32)
+        self._ray_v = np.ascontiguousarray(rays[:, 1], dtype=np.float32)
         self._inv_ray_len = (1.0 / np.linalg.norm(rays, axis=1)).astype(np.float32)
+        self._every_pixel = RaySet(None, self._ray_u, self._ray_v, self._inv_ray_len)
         # Per-triangle tables get one extra last row for "no hit": Embree reports a miss
         # as primID -1 (RTC_INVALID_GEOMETRY_ID as int32), which indexes that row.
         tri = mesh.vertices[mesh.triangles].astype(np.float64)
@@ -107,58 +162,81 @@ class Renderer:
         rgba[..., :3] = np.round(255.0 * palette[:, None, :] * bright[None, :, None])
         self._shade_lut = rgba.view(np.uint32).ravel()
 
-        # Every ray starts at the camera: an (n, 3) view of one point (stride 0) instead
-        # of n copies refilled per frame. embreex needs a writable float32 buffer.
-        self._origin = np.zeros(3, dtype=np.float32)
-        self._origins = as_strided(self._origin, shape=(n, 3), strides=(0, self._origin.itemsize), writeable=True)
-        self._dirs = np.empty((n, 3), dtype=np.float32)
-        self._tmp = np.empty(n, dtype=np.float32)
-        self._shade = np.empty(n, dtype=np.float32)
-        self._lut_index = np.empty(n, dtype=np.int32)
+    def rays(self, pixels: np.ndarray | None) -> RaySet:
+        """The rays of ``pixels`` (sorted flat indices row * width + col, e.g. from
+        :meth:`PixelGrid.index`; None: every pixel), for :meth:`render` and :meth:`fill`.
+        Make one per pixel set and keep it: it owns the work buffers."""
+        if pixels is None:
+            return self._every_pixel
+        pixels = np.asarray(pixels, dtype=np.int64)
+        return RaySet(pixels, self._ray_u[pixels], self._ray_v[pixels], self._inv_ray_len[pixels])
 
-    def render(self, pose: Pose) -> Frame:
-        """Render the view from ``pose``; see :class:`Frame` for the arrays returned."""
+    def render(self, pose: Pose, rays: RaySet | None = None) -> Frame:
+        """Render the view from ``pose``; see :class:`Frame` for the arrays returned. With
+        ``rays`` of some pixels, only those are cast, the others hold 0 and rgb is black."""
         cam = self.camera
         h, w = cam.height, cam.width
+        if rays is not None and rays.pixels is not None:
+            frame = Frame(rgb=np.zeros((h, w, 3), np.uint8), depth=np.zeros((h, w), np.float32),
+                          semantic=np.zeros((h, w), np.int32), instance=np.zeros((h, w), np.int32))
+            self.fill(frame, pose, rays)
+            return frame
+        hits = self._cast(pose, rays or self._every_pixel)
+        return Frame(rgb=hits.rgb.reshape(h, w, 3), depth=hits.depth.reshape(h, w),
+                     semantic=hits.semantic.reshape(h, w), instance=hits.instance.reshape(h, w))
+
+    def fill(self, frame: Frame, pose: Pose, rays: RaySet) -> None:
+        """Cast the pixels of ``rays`` from ``pose`` into ``frame``'s (H, W) arrays, in place
+        (rgb too when ``rays`` are every pixel's)."""
+        if len(rays) == 0:
+            return
+        hits = self._cast(pose, rays)
+        index = slice(None) if rays.pixels is None else rays.pixels
+        if hits.rgb is not None:
+            frame.rgb.reshape(-1, 3)[index] = hits.rgb
+        frame.depth.reshape(-1)[index] = hits.depth
+        frame.semantic.reshape(-1)[index] = hits.semantic
+        frame.instance.reshape(-1)[index] = hits.instance
+
+    def _cast(self, pose: Pose, rays: RaySet) -> Frame:
+        """The values of the pixels of ``rays`` from ``pose``: a Frame of (n,) arrays, with rgb
+        (n, 3) for every pixel's rays and None for others."""
+        cam = self.camera
         # World ray directions u * right + v * down + forward, one component at a time: a
         # matmul would go through BLAS, whose thread pool costs more than it saves here.
         axes = camera_axes(pose.yaw, pose.tilt).astype(np.float32)
         for j in range(3):
-            np.multiply(self._ray_u, axes[j, 0], out=self._dirs[:, j])
-            np.multiply(self._ray_v, axes[j, 1], out=self._tmp)
-            np.add(self._tmp, axes[j, 2], out=self._tmp)
-            np.add(self._dirs[:, j], self._tmp, out=self._dirs[:, j])
-        self._origin[:] = (pose.x, cam.height_m, pose.z)
-        hit = self._scene.run(self._origins, self._dirs, output=1)
+            np.multiply(rays.u, axes[j, 0], out=rays.dirs[:, j])
+            np.multiply(rays.v, axes[j, 1], out=rays.tmp)
+            np.add(rays.tmp, axes[j, 2], out=rays.tmp)
+            np.add(rays.dirs[:, j], rays.tmp, out=rays.dirs[:, j])
+        rays.origin[:] = (pose.x, cam.height_m, pose.z)
+        hit = self._scene.run(rays.origins, rays.dirs, output=1)
         prim, tfar = hit["primID"], hit["tfar"]
 
         depth = np.where((tfar >= cam.min_depth_m) & (tfar <= cam.max_depth_m), tfar, np.float32(0.0))
         semantic = np.take(self._label, prim)
         instance = np.take(self._instance, prim)
+        if rays.pixels is not None:
+            return Frame(rgb=None, depth=depth, semantic=semantic, instance=instance)
 
         # Headlight |cos| between ray d and unit normal n: the hit lies at z-depth t on
         # the triangle's plane, whose distance from the camera is D = |n . (hit - o)| =
         # t |n . d|, so |cos| = |n . d| / |d| = D / (t |d|). D is per triangle (cheap
         # to refresh per frame), which saves a per-pixel normal gather and dot product.
-        origin = self._origin.astype(np.float64)
+        origin = rays.origin.astype(np.float64)
         self._plane_dist[:-1] = np.abs(np.einsum("ij,j->i", self._normal, origin) - self._plane_offset)
-        shade = np.take(self._plane_dist, prim, out=self._shade)
-        shade *= self._inv_ray_len
+        shade = np.take(self._plane_dist, prim, out=rays.shade)
+        shade *= rays.inv_len
         shade /= tfar
         np.fmin(shade, np.float32(1.0), out=shade)  # float error, and a hit at t = 0
         shade *= np.float32(self.shading.levels - 1)
         shade += np.float32(0.5)
-        index = self._lut_index
+        index = rays.lut_index
         np.copyto(index, shade, casting="unsafe")  # truncation after +0.5: rounding
         index += np.take(self._colour_id, prim) * np.int32(self.shading.levels)
         rgb = np.take(self._shade_lut, index).view(np.uint8).reshape(-1, 4)[:, :3]
-
-        return Frame(
-            rgb=np.ascontiguousarray(rgb).reshape(h, w, 3),
-            depth=depth.reshape(h, w),
-            semantic=semantic.reshape(h, w),
-            instance=instance.reshape(h, w),
-        )
+        return Frame(rgb=np.ascontiguousarray(rgb), depth=depth, semantic=semantic, instance=instance)
 
 
 def median_render_ms(

@@ -127,7 +127,7 @@ def write_house_pictures(houses_spec: str, out_dir: Path, settings, episodes: st
             env = ObjectNavEnv(house, settings.env, goal_cache=cache)
             env.reset(options={"episode": eps[0]})
             draw_house(plan, house, env.navgrid, cache.goals(house, eps[0].object_category), eps[0])
-            draw_frames([fig.add_subplot(grid[1, i]) for i in range(3)], env.last_frame, env.vocab,
+            draw_frames([fig.add_subplot(grid[1, i]) for i in range(3)], env.renderer.render(env.state.pose), env.vocab,
                         settings.env.camera.max_depth_m)
         else:
             draw_house(plan, house, cache.navgrid(house))

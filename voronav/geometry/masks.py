@@ -1,0 +1,71 @@
+"""Small grid-mask helpers shared by the map, the graph and the planners (all in cells).
+
+One definition each of the disk around a cell (as offsets, as cells inside a box, as a
+mask) and of the 8-neighbourhood structure, so every stage measures "within r of a cell"
+the same way: a cell is inside when its centre lies within ``radius_cells`` of the
+centre cell's centre.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+EIGHT = np.ones((3, 3), dtype=bool)  # 8-connectivity structure for scipy.ndimage.label / dilation
+
+Box = tuple[int, int, int, int]  # (r0, r1, c0, c1), half-open, cells
+
+
+def disk_offsets(radius_cells: float) -> np.ndarray:
+    """(n, 2) int (drow, dcol) offsets of the cells whose centres lie within ``radius_cells``."""
+    r = int(math.floor(radius_cells))
+    dr, dc = np.mgrid[-r : r + 1, -r : r + 1]
+    inside = dr**2 + dc**2 <= radius_cells**2
+    return np.stack([dr[inside], dc[inside]], axis=1)
+
+
+def disk_cells(cell: tuple[int, int], radius_cells: float, box: Box) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of the cells within ``radius_cells`` of ``cell`` that lie inside ``box``."""
+    off = disk_offsets(radius_cells)
+    rows, cols = off[:, 0] + cell[0], off[:, 1] + cell[1]
+    ok = (rows >= box[0]) & (rows < box[1]) & (cols >= box[2]) & (cols < box[3])
+    return rows[ok], cols[ok]
+
+
+def disk_mask(shape: tuple[int, int], cell: tuple[int, int], radius_cells: float) -> np.ndarray:
+    """(H, W) bool mask of the cells within ``radius_cells`` of ``cell`` (clipped to the map)."""
+    mask = np.zeros(shape, bool)
+    mask[disk_cells(cell, radius_cells, (0, shape[0], 0, shape[1]))] = True
+    return mask
+
+
+def point_mask(shape: tuple[int, int], cell: tuple[int, int]) -> np.ndarray:
+    """(H, W) bool mask of one cell."""
+    mask = np.zeros(shape, bool)
+    mask[cell] = True
+    return mask
+
+
+def collision_patch(row: float, col: float, yaw: float, radius_cells: float, depth_cells: float,
+                    width_cells: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) int cells of the patch a blocked forward step marks: ``depth_cells`` deep
+    from the rim of an agent of ``radius_cells`` at continuous (row, col) facing ``yaw``
+    (radians, 0 = +row, growing towards +col), ``width_cells`` wide. May lie off the map."""
+    step = 0.5  # sample at half cells so the patch has no holes
+    ahead = np.arange(radius_cells, radius_cells + depth_cells + 1e-9, step)
+    across = np.arange(-width_cells / 2, width_cells / 2 + 1e-9, step)
+    a, b = np.meshgrid(ahead, across)
+    # forward is (cos, sin) and right is (-sin, cos) in (row, col)
+    rows = np.floor(row + a * math.cos(yaw) - b * math.sin(yaw)).astype(int).ravel()
+    cols = np.floor(col + a * math.sin(yaw) + b * math.cos(yaw)).astype(int).ravel()
+    return rows, cols
+
+
+def inflate(mask: np.ndarray, radius_cells: float) -> np.ndarray:
+    """(h, w) bool: ``mask`` grown to every cell whose centre lies within ``radius_cells`` of a
+    True cell's centre (the set an agent of that radius cannot centre on)."""
+    if radius_cells <= 0 or not mask.any() or mask.all():
+        return mask.copy()
+    return ndimage.distance_transform_edt(~mask) <= radius_cells

@@ -1,0 +1,104 @@
+"""Procedural houses written in the ProcTHOR house JSON format.
+
+:func:`generate_house_dict` lays out 1-10 axis-aligned rectangular rooms by recursively
+splitting a rectangle on a grid; :func:`generate_large_house_dict` lays out 8-14 rooms of a
+family home (HM3D scale, median floor area above 150 m^2) along one or two hallways. Both
+then share the rest: doors join adjacent rooms along a random spanning tree (plus a few
+extra doors) so every room is reachable, windows go into exterior walls, and each room is
+furnished from ProcTHOR's placement annotations and asset database.
+
+The stages live in their own modules: :mod:`.config` (settings), :mod:`.floorplan` (room
+types, rectangles, walls, adjacency), :mod:`.doors` (doors and windows), :mod:`.furnishing`
+(objects and the start pose), :mod:`.catalogue` (which assets a house may use).
+
+Guarantees (checked in tests/sim/test_generator.py and tests/sim/test_large_houses.py):
+the same seed gives the same dict; floor objects lie inside their room, do not overlap
+each other, keep a clear zone in front of every door and leave the room's doors joined by
+free floor wide enough for the agent; ``metadata.agent`` is a free spot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from voronav.sim.categories import GOAL_CATEGORIES
+from voronav.sim.generator.catalogue import Catalogue
+from voronav.sim.generator.config import (
+    CORE_ROOM_TYPES,
+    HALLWAY,
+    ROOM_TYPES,
+    GenerationError,
+    GeneratorConfig,
+    LargeHouseConfig,
+)
+from voronav.sim.generator.doors import place_doors, place_windows
+from voronav.sim.generator.floorplan import RoomPlan, large_floor_plan, small_floor_plan
+from voronav.sim.generator.furnishing import furnish
+
+__all__ = [
+    "CORE_ROOM_TYPES", "HALLWAY", "ROOM_TYPES", "GenerationError", "GeneratorConfig", "LargeHouseConfig",
+    "generate_house_dict", "generate_large_house_dict",
+]
+
+
+def generate_house_dict(seed: int, config: GeneratorConfig = GeneratorConfig()) -> dict:
+    """A new house in ProcTHOR's JSON format, fully determined by ``seed`` and ``config``.
+
+    Load it with :func:`voronav.sim.procthor_format.house_from_dict`.
+    """
+    rng = np.random.default_rng(seed)
+    rooms, graph = small_floor_plan(rng, seed, config)
+    return _build(rng, rooms, graph, config, Catalogue(config.asset_split), {"name": "voronav", "seed": int(seed)})
+
+
+def generate_large_house_dict(seed: int, config: GeneratorConfig = GeneratorConfig()) -> dict:
+    """A new HM3D-scale house (floor plan from ``config.large``, the rest as
+    :func:`generate_house_dict`), fully determined by ``seed`` and ``config``. Each goal
+    category is left out of the house with probability ``config.large.omit_goal_probability``."""
+    rng = np.random.default_rng(seed)
+    rooms, graph = large_floor_plan(rng, seed, config)
+    omitted = [types for types in GOAL_CATEGORIES.values() if rng.random() < config.large.omit_goal_probability]
+    return _build(rng, rooms, graph, config, Catalogue(config.asset_split, frozenset(t for ts in omitted for t in ts)),
+                  {"name": "voronav-large", "seed": int(seed)})
+
+
+def _xyz(x: float, y: float, z: float) -> dict:
+    return {"x": float(x), "y": float(y), "z": float(z)}
+
+
+def _build(rng: np.random.Generator, rooms: list[RoomPlan], graph, config: GeneratorConfig, catalogue: Catalogue,
+           generator: dict) -> dict:
+    """The house dict of a floor plan: walls, doors, windows, furniture, start pose."""
+    wall_height = float(rng.uniform(*config.wall_height_m))
+    doors = place_doors(rng, rooms, graph, wall_height, config, catalogue)
+    windows = place_windows(rng, rooms, wall_height, config, catalogue)
+    objects, start = furnish(rng, rooms, doors, config, catalogue)
+    return {
+        "rooms": [
+            {"id": r.id, "roomType": r.room_type, "floorPolygon": [_xyz(x, 0.0, z) for x, z in r.polygon_m], "children": [], "ceilings": []}
+            for r in rooms
+        ],
+        "walls": [
+            {
+                "id": w.id,
+                "roomId": r.id,
+                "polygon": [_xyz(p[0], y, p[1]) for y in (0.0, wall_height) for p in (w.p0, w.p1)],
+            }
+            for r in rooms
+            for w in r.walls
+        ],
+        "doors": [d.record for d in doors],
+        "windows": windows,
+        "objects": objects,
+        "metadata": {
+            "agent": {
+                "position": _xyz(start[0], config.agent_y_m, start[1]),
+                "rotation": {"x": 0.0, "y": start[2], "z": 0.0},
+                "horizon": 0.0,
+                "standing": True,
+            },
+            "schema": "1.0.0",
+            "generator": generator,
+        },
+    }
+
