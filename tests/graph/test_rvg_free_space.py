@@ -11,7 +11,7 @@ from voronav.graph.rvg import extract_rvg
 from voronav.graph.synthetic import FREE, OBSTACLE, UNEXPLORED, masks, paint_map
 from voronav.graph.work_grid import coarsen, map_path
 
-CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_radius_m=0.0)  # cleaning alone, without the robot's erosion
+CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_radius_m=0.0, smooth_radius_m=0.1)  # the cleaning steps, without the erosion
 ROOM = paint_map((40, 40), [(5, 5, 35, 35)])  # 3 m square room, walls around, unexplored outside
 
 
@@ -54,7 +54,7 @@ def test_agent_far_from_free_space_gives_an_empty_rvg(agent):
 
 
 def test_snap_radius_is_a_setting():
-    wide = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_snap_m=1.0, agent_radius_m=0.0)
+    wide = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_snap_m=1.0, agent_radius_m=0.0, smooth_radius_m=0.1)
     assert rvg_of(ROOM, (0, 0), wide).agent_rc == (5, 6)  # the corner cell (5, 5) is smoothed off
 
 
@@ -154,17 +154,16 @@ def test_bad_inputs_raise_clear_errors():
 
 
 def test_free_space_is_eroded_by_the_robot_radius_so_narrow_gaps_carry_no_path():
-    # Two rooms joined by a 0.3 m gap (narrower than the 0.36 m robot) and, in the other
-    # variant, a 0.8 m door: the graph crosses only the door.
+    # Two rooms (5 cm cells) joined by a 0.3 m gap, narrower than the 0.36 m robot (the old
+    # 0.1 m opening on 10 cm work cells let the graph through it), or by a 0.8 m door.
     def two_rooms(gap_cells):
-        occ = paint_map((40, 70), [(5, 5, 35, 33), (5, 37, 35, 65)])
-        occ[18:18 + gap_cells, 33:37] = FREE
+        occ = paint_map((80, 140), [(10, 10, 70, 66), (10, 74, 70, 130)])
+        occ[36:36 + gap_cells, 66:74] = FREE
         return occ
 
-    robot = RVGConfig(cell_m=0.1, work_cell_m=0.1)
-    for gap, crosses in ((3, False), (8, True)):
-        rvg = rvg_of(two_rooms(gap), (20, 15), robot)
-        cols = {int(c) for n in rvg.nodes for c in [n.col]}
-        assert (max(cols) > 37) == crosses, (gap, cols)
-        if not crosses:
-            assert not rvg.full_mask(rvg.free)[:, 37:].any()
+    robot = RVGConfig(cell_m=0.05, work_cell_m=0.1)
+    for gap, crosses in ((6, False), (16, True)):
+        rvg = rvg_of(two_rooms(gap), (40, 30), robot)
+        assert not rvg.empty
+        assert (max(n.col for n in rvg.nodes) > 74) == crosses, gap
+        assert rvg.full_mask(rvg.free)[:, 74:].any() == crosses

@@ -15,7 +15,9 @@ given as MODULE:ATTR): on a cluster, install the package on every node.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import os
 import queue
 import signal
 import traceback
@@ -27,6 +29,9 @@ from voronav.errors import InputError
 
 Chunk = tuple[Any, Sequence[Any]]  # (House, episodes of that house)
 _POLL_S = 0.5  # how often the parent checks that its workers are alive while waiting
+# What sizes the thread pools of the numerical libraries a worker loads, read as each loads:
+# OpenMP (torch, scikit-learn), OpenBLAS (numpy, scipy), MKL.
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class WorkerError(RuntimeError):
@@ -62,6 +67,22 @@ def _worker_main(runner, tasks, results) -> None:
             results.put(("result", record))
 
 
+@contextlib.contextmanager
+def _threads_per_worker(workers: int) -> Iterator[None]:
+    """Within it, processes started size their libraries' thread pools to their share of this
+    process's CPUs, unless the variables are set already (a forkserver keeps those it started
+    with). A pool per CPU in every worker makes the workers' pools fight over the CPUs, and
+    their idle threads spin on them."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    added = [name for name in _THREAD_VARIABLES if name not in os.environ]
+    os.environ.update({name: str(max(1, cpus // workers)) for name in added})
+    try:
+        yield
+    finally:
+        for name in added:
+            del os.environ[name]
+
+
 def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method: str = "spawn") -> Iterator[dict]:
     """Results of all chunks from ``workers`` processes (``start_method`` "spawn" or
     "forkserver": no fork, so no native library state is copied into the workers).
@@ -79,8 +100,9 @@ def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method
     expected = sum(len(eps) for _, eps in chunks)
     received = 0
     try:
-        for p in procs:
-            p.start()
+        with _threads_per_worker(n):
+            for p in procs:
+                p.start()
         while received < expected:
             try:
                 kind, payload = results.get(timeout=_POLL_S)

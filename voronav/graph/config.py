@@ -24,7 +24,10 @@ class RVGConfig:
     work_cell_m: float = 0.1  # the graph is computed on cells about this big (a whole multiple of cell_m)
     crop_margin_m: float = 0.25  # margin around the explored bounding box worked on
     hole_area_m2: float = 0.05  # holes (unexplored or obstacle specks) smaller than this inside free space are filled
-    smooth_radius_m: float = 0.1  # disk radius of the morphological opening that smooths the boundary
+    # Radius of the opening that smooths the boundary. 0 since the free space is eroded by the
+    # robot radius: the erosion already removes what the robot cannot pass, and an opening on
+    # top of it (with the coarsening to work cells) cut 0.8 m doors out of the graph.
+    smooth_radius_m: float = 0.0
     min_component_m2: float = 0.25  # free components smaller than this are specks: never snapped to
     agent_snap_m: float = 0.5  # an agent outside free space is moved to the nearest free cell within this
     merge_dist_m: float = 0.5  # two non-terminal nodes joined by an edge shorter than this become one

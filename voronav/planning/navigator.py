@@ -72,7 +72,7 @@ class Subgoal:
     mask: (H, W) bool goal cells on the map. kind: "node", "frontier", "random" or "target".
     cell: the (row, col) of a point subgoal (a node, a random point), None for regions.
     node: the RVG node id at the decision (ids change with the graph; ``cell`` is what is
-    tracked). reason: why the selector chose it. log: the selector's decision details
+    tracked). toward: the cell of the exploratory node a node subgoal leads to. reason: why the selector chose it. log: the selector's decision details
     (JSON values) for the decision log. origin_rc and step: the agent's cell and the step
     when it was chosen (set by the navigator).
     """
@@ -82,6 +82,7 @@ class Subgoal:
     look_around_on_arrival: bool = False
     cell: tuple[int, int] | None = None
     node: int | None = None
+    toward: tuple[int, int] | None = None
     reason: str = ""
     log: dict = field(default_factory=dict)
     origin_rc: tuple[int, int] | None = None
@@ -104,6 +105,7 @@ class SelectionContext:
     stats: AgentStats
     step: int  # agent steps so far in this episode
     first_decision: bool  # no subgoal has been chosen yet in this episode
+    previous: Subgoal | None = None  # the last exploration subgoal (its direction, for continuing it)
 
 
 class GoalSelector(Protocol):
@@ -121,6 +123,7 @@ class _EpisodeMemory:
     rng: np.random.Generator
     map: SemanticMap | None = None
     subgoal: Subgoal | None = None
+    previous: Subgoal | None = None  # the last exploration subgoal
     look_around_left: int = 0
     panorama: list = field(default_factory=list)
     lookarounds: list = field(default_factory=list)
@@ -281,6 +284,8 @@ class Navigator:
         m = self.memory
         subgoal.origin_rc, subgoal.step = self._rc(pose), m.steps
         m.subgoal = subgoal
+        if subgoal.kind != "target":
+            m.previous = subgoal
         self.policy.recovery.begin_goal()
         m.stats.decisions += 1
         m.stats.log.append({"step": m.steps, "pose": [pose.x, pose.z], "kind": subgoal.kind,
@@ -329,7 +334,7 @@ class Navigator:
         # and only when it was taken here.
         panorama = m.panorama if self._looked_around_near(pose, last_only=True) else []
         return SelectionContext(m.map, self.policy, pose, self._rc(pose), m.target, m.rng, m.failed, panorama,
-                                m.lookarounds, m.stats, m.steps, m.stats.decisions == 0)
+                                m.lookarounds, m.stats, m.steps, m.stats.decisions == 0, m.previous)
 
     def _choose(self, pose: Pose) -> Subgoal | None:
         return self.selector.choose(self._context(pose))

@@ -238,10 +238,29 @@ class VoronoiSelector:
         chosen = rvg.node(neighbors[decision.choice])
         log = {"agent_node": agent.id, "neighbors": neighbors, "P": decision.exploration.tolist(),
                "C": decision.efficiency.tolist(), "L": decision.semantic.round(4).tolist()}
+        path = min(open_paths[chosen.id], key=lambda p: self._path_cost(ctx, rvg, p), default=None)
+        toward = None if path is None else (rvg.node(path.target).row, rvg.node(path.target).col)
+        if toward is not None:
+            log["toward"] = list(toward)
         if result is not None and result.log:
             log["scorer"] = result.log
         return Subgoal(point_mask(ctx.map.grid.shape, (chosen.row, chosen.col)), "node", look_around_on_arrival=True,
-                       cell=(chosen.row, chosen.col), node=chosen.id, reason="W = P + C + L", log=log)
+                       cell=(chosen.row, chosen.col), node=chosen.id, toward=toward, reason="W = P + C + L", log=log)
+
+    def _path_cost(self, ctx: SelectionContext, rvg: RVG, path: ExploratoryPath) -> float:
+        """Tie-break cost of an exploratory path: its length, or 0 when it goes on toward the
+        exploratory node the previous decision headed for (the paper's efficiency reasoning:
+        the agent "is inclined to continue its ongoing exploration", 3.3). Without it, an agent
+        re-deciding at a node on the way flips between two routes to the same unexplored area."""
+        before = ctx.previous.toward if ctx.previous is not None else None
+        node = rvg.node(path.target)
+        if before is not None and self._distance_cells_m(ctx, (node.row, node.col), before) <= 2 * self.config.node_track_m:
+            return 0.0
+        return path.length_m
+
+    @staticmethod
+    def _distance_cells_m(ctx: SelectionContext, a: tuple[int, int], b: tuple[int, int]) -> float:
+        return math.hypot(a[0] - b[0], a[1] - b[1]) * ctx.map.grid.cell_m
 
     def _distance_m(self, ctx: SelectionContext, row: float, col: float) -> float:
         return math.hypot(row - ctx.agent_rc[0], col - ctx.agent_rc[1]) * ctx.map.grid.cell_m
@@ -267,7 +286,7 @@ class VoronoiSelector:
         # itself may stay unpainted).
         beta = np.array([not (visited & disk_mask(visited.shape, (rvg.node(n).row, rvg.node(n).col), radius)).any()
                          for n in neighbors])
-        cost = np.array([min((p.length_m for p in open_paths[n]), default=math.inf) for n in neighbors])
+        cost = np.array([min((self._path_cost(ctx, rvg, p) for p in open_paths[n]), default=math.inf) for n in neighbors])
         result = None
         if self.scorer is not None:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors))
