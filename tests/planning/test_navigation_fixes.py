@@ -16,7 +16,7 @@ from voronav.mapping.semantic_map import SemanticMap
 from voronav.mapping.synthetic import Box, BoxRoom, render_box_room
 from voronav.planning.agents import make_agent
 from voronav.planning.navigator import PHASES, SelectionContext, Subgoal
-from voronav.planning.selectors import FrontierSelector, SelectorConfig, VoronoiSelector
+from voronav.planning.selectors import FrontierSelector, SelectorConfig
 from voronav.settings import load_settings
 from voronav.sim.actions import Action
 

@@ -15,7 +15,6 @@ from scipy.spatial import cKDTree
 from voronav.geometry.masks import EIGHT
 
 
-
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class Surroundings:
     """Boundary cells of a free-space mask and of its frontier, as k-d trees (None when empty)."""

@@ -26,7 +26,6 @@ from voronav.geometry.masks import EIGHT
 from voronav.graph.config import RVGConfig
 
 
-
 @dataclass(frozen=True)
 class Crop:
     """Window ``[row0, row0 + rows) x [col0, col0 + cols)`` of a full map, in cells."""

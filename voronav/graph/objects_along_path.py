@@ -19,7 +19,6 @@ from voronav.geometry.grid import GridFrame
 from voronav.geometry.masks import EIGHT
 
 
-
 @dataclass(frozen=True)
 class PathObject:
     """An object along a path.

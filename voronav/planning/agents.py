@@ -9,7 +9,8 @@ from voronav.mapping.config import MapConfig
 from voronav.perception.detector import GroundTruthDetector
 from voronav.perception.noisy_detector import NoiseConfig, NoisyGroundTruthDetector
 from voronav.planning.local_policy import LocalPolicyConfig
-from voronav.planning.navigator import NavigatorConfig, Navigator
+from voronav.planning.navigator import Navigator, NavigatorConfig
+from voronav.planning.plus import PlusConfig
 from voronav.planning.recovery import RecoveryConfig
 from voronav.planning.selectors import (
     FrontierSelector,
@@ -28,6 +29,7 @@ class AgentConfig:
     rvg: RVGConfig = field(default_factory=RVGConfig)
     policy: LocalPolicyConfig = field(default_factory=LocalPolicyConfig)
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
+    plus: PlusConfig = field(default_factory=PlusConfig)  # only voronav-plus reads it
     navigator: NavigatorConfig = field(default_factory=NavigatorConfig)
     selector: SelectorConfig = field(default_factory=SelectorConfig)
     # Where masks come from: "ground_truth" (simulator semantics, the paper's appendix B.3
@@ -57,7 +59,8 @@ class AgentConfig:
 
 # Agents with a semantic scorer: (use path descriptions, use farsight descriptions); Table 2.
 _SEMANTIC_AGENTS = {"voronav": (True, True), "voro-path": (True, False), "voro-farsight": (False, True)}
-AGENT_NAMES: tuple[str, ...] = ("random", "frontier", "voronoi", "voronav", "l3mvn", "voro-path", "voro-farsight")
+AGENT_NAMES: tuple[str, ...] = ("random", "frontier", "voronoi", "voronav", "l3mvn", "voro-path", "voro-farsight",
+                                "voronav-plus")
 
 
 def make_scorer(reasoning, label_names, use_path: bool = True, use_farsight: bool = True):
@@ -95,6 +98,8 @@ def make_agent(name: str, settings) -> Navigator:
     elif name == "l3mvn":
         # L3MVN scores frontiers from the objects around them; it has no farsight images.
         selector = L3MVNSelector(config.selector, make_scorer(settings.reasoning, label_names, True, False))
+    elif name == "voronav-plus":
+        selector = VoronoiSelector(config.selector, config.rvg, make_scorer(settings.reasoning, label_names), config.plus)
     else:
         use_path, use_farsight = _SEMANTIC_AGENTS[name]
         selector = VoronoiSelector(config.selector, config.rvg,
@@ -107,4 +112,5 @@ def make_agent(name: str, settings) -> Navigator:
         detector = GroundedSAMDetector(config.grounding_dino_path, config.sam_path, config.map.categories)
     else:
         detector = GroundTruthDetector(label_names, config.map.categories)
-    return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator, config.recovery)
+    return Navigator(name, selector, detector, camera, config.map, config.policy, config.navigator, config.recovery,
+                     config.plus if name == "voronav-plus" else None)

@@ -32,6 +32,7 @@ from voronav.mapping.semantic_map import SemanticMap
 from voronav.perception.detector import Detector
 from voronav.planning.agent_api import AgentStats
 from voronav.planning.local_policy import LocalPolicy, LocalPolicyConfig, fmm_distance
+from voronav.planning.plus import PlusConfig, lookaround_turns, sector_unexplored_m2
 from voronav.planning.recovery import RecoveryConfig
 from voronav.sim.actions import Action
 
@@ -125,6 +126,7 @@ class _EpisodeMemory:
     subgoal: Subgoal | None = None
     previous: Subgoal | None = None  # the last exploration subgoal
     look_around_left: int = 0
+    look_around_action: Action = Action.TURN_RIGHT
     panorama: list = field(default_factory=list)
     lookarounds: list = field(default_factory=list)
     failed: np.ndarray | None = None
@@ -143,7 +145,7 @@ class Navigator:
 
     def __init__(self, name: str, selector: GoalSelector, detector: Detector, camera: CameraConfig,
                  map_config: MapConfig, policy_config: LocalPolicyConfig, config: NavigatorConfig,
-                 recovery_config: RecoveryConfig | None = None):
+                 recovery_config: RecoveryConfig | None = None, plus: PlusConfig | None = None):
         self.name = name
         self.selector = selector
         self.detector = detector
@@ -151,6 +153,7 @@ class Navigator:
         self.map_config = map_config
         self.config = config
         self.policy = LocalPolicy(policy_config, recovery=recovery_config)
+        self.plus = plus  # voronav-plus's sector look-around (None: the paper's full turn)
         self.memory: _EpisodeMemory | None = None
 
     # -- Agent protocol ---------------------------------------------------------------------
@@ -219,7 +222,7 @@ class Navigator:
                 m.lookarounds.append(self._rc(pose))
             m.look_around_left -= 1
             m.panorama.append((pose.yaw, observation))
-            return Action.TURN_RIGHT, "lookaround"
+            return m.look_around_action, "lookaround"
         action, phase = self._pursue_subgoal(observation, pose)
         if action is None and not self.policy.recovery.escaping:
             # Every subgoal failed: the mapped obstacles seem to box the agent in, though it
@@ -255,7 +258,7 @@ class Navigator:
                 if verdict == "arrived":
                     finished, m.subgoal = m.subgoal, None
                     if self._arrive(finished, observation, pose):
-                        return Action.TURN_RIGHT, "lookaround"
+                        return m.look_around_action, "lookaround"
                     continue
             # The target mask already holds the stop band: reaching it means reaching its cells.
             reach = 0.0 if m.subgoal.kind == "target" else None
@@ -269,7 +272,7 @@ class Navigator:
                     self._record_target_location()
                     return Action.STOP, "approach"
                 if self._arrive(finished, observation, pose):
-                    return Action.TURN_RIGHT, "lookaround"
+                    return m.look_around_action, "lookaround"
             elif finished.kind == "target":
                 m.target_failures += 1
                 if m.target_failures >= self.config.max_target_attempts:
@@ -294,13 +297,22 @@ class Navigator:
 
     def _arrive(self, finished: Subgoal, observation: dict, pose: Pose) -> bool:
         """Arrival at an exploration subgoal: start a LookAround (True) unless the subgoal asks
-        for none or one was already taken near here."""
+        for none or one was already taken near here; with the sector look-around, only as
+        many turns as face still unseen sectors (maybe none)."""
         m = self.memory
         if not finished.look_around_on_arrival or self._looked_around_near(pose):
             return False
-        m.look_around_left = self.config.look_around_turns - 1
+        turns, direction = self.config.look_around_turns, +1
+        if self.plus is not None and self.plus.sector_lookaround:
+            unseen = sector_unexplored_m2(m.map.explored_mask(), m.map.obstacle_mask(), self._rcf(pose), pose.yaw,
+                                          self.plus.sector_radius_m, m.map.grid.cell_m, self.config.look_around_turns)
+            turns, direction = lookaround_turns(unseen, self.plus.sector_min_unexplored_m2)
         m.panorama = [(pose.yaw, observation)]
         m.lookarounds.append(self._rc(pose))
+        if turns == 0:
+            return False
+        m.look_around_left = turns - 1
+        m.look_around_action = Action.TURN_RIGHT if direction > 0 else Action.TURN_LEFT
         return True
 
     def _block(self, finished: Subgoal) -> None:

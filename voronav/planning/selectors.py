@@ -17,7 +17,13 @@ from voronav.graph.rvg import RVG, ExploratoryPath, extract_rvg
 from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
-from voronav.planning.scoring import NeighborContext, PathObjectInfo, ScoreResult, SemanticScorer
+from voronav.planning.plus import PlusConfig, blend_gain, unexplored_near
+from voronav.planning.scoring import (
+    NeighborContext,
+    PathObjectInfo,
+    ScoreResult,
+    SemanticScorer,
+)
 
 
 @dataclass(frozen=True)
@@ -202,10 +208,12 @@ class VoronoiSelector:
     When the RVG offers no neighbor or no way into unexplored space, it falls back to the
     nearest frontier, so exploration never stalls on a degenerate graph."""
 
-    def __init__(self, config: SelectorConfig, rvg_config: RVGConfig, scorer: SemanticScorer | None = None):
+    def __init__(self, config: SelectorConfig, rvg_config: RVGConfig, scorer: SemanticScorer | None = None,
+                 plus: PlusConfig | None = None):
         self.config = config
         self.rvg_config = rvg_config
         self.scorer = scorer
+        self.plus = plus  # voronav-plus: the unexplored gain in L (None: the paper's W)
         self.fallback = FrontierSelector(config)
         self._cached: tuple[object, int, RVG] | None = None  # (map, step, RVG): one extraction per step
 
@@ -291,7 +299,16 @@ class VoronoiSelector:
         if self.scorer is not None:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors))
             _count_llm(ctx, result)
-        return decide(alpha, beta, None if result is None else result.scores, tie_break=cost), result
+        semantic = None if result is None else result.scores
+        if self.plus is not None and self.plus.unexplored_gain:
+            m = ctx.map
+            explored, obstacle = m.explored_mask(), m.obstacle_mask()
+            radius = self.plus.gain_radius_m / m.grid.cell_m
+            gain = [unexplored_near(explored, obstacle, np.array([(rvg.node(p.target).row, rvg.node(p.target).col)
+                                                                  for p in open_paths[n]], dtype=int).reshape(-1, 2),
+                                    radius) for n in neighbors]
+            semantic = blend_gain(semantic, np.array(gain), self.plus.gain_weight)
+        return decide(alpha, beta, semantic, tie_break=cost), result
 
     # -- reviewing the current subgoal ------------------------------------------------------
 

@@ -96,8 +96,8 @@ class RaySet:
     """The camera-frame rays of some pixels of a frame, with the work buffers to trace them
     (a :class:`Renderer` makes them, see :meth:`Renderer.rays`; not for two threads at once).
 
-    pixels : (n,) int64 sorted flat pixel indices (row * width + col), or None for every
-        pixel in row-major order.
+    pixels : (n,) int64 flat pixel indices (row * width + col), or None for every pixel in
+        row-major order.
     """
 
     def __init__(self, pixels: np.ndarray | None, u: np.ndarray, v: np.ndarray, inv_len: np.ndarray):
@@ -111,8 +111,9 @@ class RaySet:
         self.origins = as_strided(self.origin, shape=(n, 3), strides=(0, self.origin.itemsize), writeable=True)
         self.dirs = np.empty((n, 3), dtype=np.float32)
         self.tmp = np.empty(n, dtype=np.float32)
-        self.shade = np.empty(n, dtype=np.float32)
-        self.lut_index = np.empty(n, dtype=np.int32)
+        # RGB is shaded for whole frames only (see the module doc).
+        self.shade = np.empty(n, dtype=np.float32) if pixels is None else None
+        self.lut_index = np.empty(n, dtype=np.int32) if pixels is None else None
 
     def __len__(self) -> int:
         return len(self.u)
@@ -163,7 +164,7 @@ class Renderer:
         self._shade_lut = rgba.view(np.uint32).ravel()
 
     def rays(self, pixels: np.ndarray | None) -> RaySet:
-        """The rays of ``pixels`` (sorted flat indices row * width + col, e.g. from
+        """The rays of ``pixels`` (flat indices row * width + col, e.g. from
         :meth:`PixelGrid.index`; None: every pixel), for :meth:`render` and :meth:`fill`.
         Make one per pixel set and keep it: it owns the work buffers."""
         if pixels is None:
@@ -181,7 +182,7 @@ class Renderer:
                           semantic=np.zeros((h, w), np.int32), instance=np.zeros((h, w), np.int32))
             self.fill(frame, pose, rays)
             return frame
-        hits = self._cast(pose, rays or self._every_pixel)
+        hits = self._cast(pose, self._every_pixel if rays is None else rays)
         return Frame(rgb=hits.rgb.reshape(h, w, 3), depth=hits.depth.reshape(h, w),
                      semantic=hits.semantic.reshape(h, w), instance=hits.instance.reshape(h, w))
 

@@ -1,0 +1,82 @@
+"""voronav-plus's additions, each on a synthetic map, and switched off."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.planning.test_navigation_fixes import navigator
+from voronav.geometry.pose import Pose
+from voronav.planning.navigator import Subgoal
+from voronav.planning.plus import (
+    blend_gain,
+    lookaround_turns,
+    sector_unexplored_m2,
+    unexplored_near,
+)
+from voronav.sim.actions import Action
+
+CELL = 0.05
+
+
+def _room(unexplored_cols=None, unexplored_rows=None):
+    explored = np.ones((200, 200), bool)
+    obstacle = np.zeros((200, 200), bool)
+    if unexplored_cols is not None:
+        explored[:, unexplored_cols] = False
+    if unexplored_rows is not None:
+        explored[unexplored_rows, :] = False
+    return explored, obstacle
+
+
+def test_sectors_count_the_unexplored_floor_the_rays_reach():
+    explored, obstacle = _room(unexplored_cols=slice(120, 200))  # unexplored 1 m to the agent's right (+col)
+    area = sector_unexplored_m2(explored, obstacle, (100.5, 100.5), 0.0, 3.0, CELL)
+    assert area.argmax() == 3  # three right turns face +col
+    assert area[[0, 6, 9]].max() == 0.0  # ahead, behind and left see nothing new
+    # a wall between the agent and that space hides it
+    obstacle[:, 110] = True
+    assert sector_unexplored_m2(explored, obstacle, (100.5, 100.5), 0.0, 3.0, CELL).max() == 0.0
+
+
+def test_look_around_turns_the_shorter_way_and_only_as_far_as_needed():
+    assert lookaround_turns(np.zeros(12), 0.5) == (0, +1)
+    right = np.zeros(12)
+    right[3] = 2.0
+    assert lookaround_turns(right, 0.5) == (2, +1)  # the view at two turns covers sector 3
+    left = np.zeros(12)
+    left[9] = 2.0
+    assert lookaround_turns(left, 0.5) == (2, -1)
+    assert lookaround_turns(np.full(12, 2.0), 0.5)[0] == 10
+
+
+def test_sector_look_around_on_arrival_and_switched_off():
+    for enabled, expected in ((True, 0), (False, 11)):
+        agent = navigator("voronav-plus", [f"agent.plus.sector_lookaround={str(enabled).lower()}"])
+        m = agent.memory
+        m.look_around_left = 0  # the episode's first look-around is done
+        m.map.explored[:] = True  # everything around is seen: nothing to turn for
+        pose = Pose(0.0, 0.0, 0.0, 0.0)
+        looked = agent._arrive(Subgoal(np.zeros((1, 1), bool), "node", look_around_on_arrival=True), {}, pose)
+        assert looked == bool(expected) and m.look_around_left == expected
+        assert m.lookarounds  # the spot counts as looked around either way
+    # unexplored floor on the left: a short turn to the left
+    agent = navigator("voronav-plus")
+    m = agent.memory
+    m.look_around_left = 0
+    m.map.explored[:] = True
+    row, col = m.map.world_to_cell(0.0, 0.0)
+    m.map.explored[:, :col - 20] = False  # -col is the agent's left at yaw 0
+    assert agent._arrive(Subgoal(np.zeros((1, 1), bool), "node", look_around_on_arrival=True), {}, Pose(0, 0, 0, 0))
+    assert m.look_around_action == Action.TURN_LEFT and m.look_around_left < 11
+
+
+def test_unexplored_gain_prefers_the_neighbor_that_leads_to_more_unexplored_space():
+    explored, obstacle = _room(unexplored_rows=slice(0, 40))
+    explored[:, 190:] = False
+    small = unexplored_near(explored, obstacle, np.array([[100, 185]]), 40)  # next to a thin unexplored strip
+    large = unexplored_near(explored, obstacle, np.array([[45, 100]]), 40)  # next to a wide unexplored band
+    assert large > small > 0
+    blended = blend_gain(np.array([0.6, 0.4]), np.array([small, large]), 0.5)
+    assert blended[1] > blended[0]  # the gain outweighs a small semantic edge
+    assert np.allclose(blend_gain(np.array([0.6, 0.4]), np.array([small, large]), 0.0), [0.6, 0.4])  # off: L alone
+    assert blend_gain(None, np.zeros(2), 0.5).tolist() == [0.0, 0.0]

@@ -1,0 +1,108 @@
+"""What ``voronav-plus`` adds to VoroNav, each part a setting that can be switched off.
+
+The step breakdown of VoroNav on the dev houses shows where its steps go beyond the
+frontier baseline's: LookArounds (a full 12-turn circle at every node reached, about 30 %
+of its steps) and decisions that tie on P + C and then take the nearest exploratory node,
+however little unexplored space lies behind it. ``voronav-plus`` keeps the RVG, the
+hierarchical reward W = P + C + L and the semantic scoring, and adds:
+
+- **Sector look-around** (``sector_lookaround``): on arrival at a node, turn only as far as
+  needed to face the 30 deg sectors where rays from the agent, stopped by mapped obstacles,
+  still cross at least ``sector_min_unexplored_m2`` of unexplored floor within
+  ``sector_radius_m``; turn the shorter way round. No such sector: no turn at all. The
+  farsight panorama is then the frames taken here (the facing view of a sector skipped is the
+  one nearest in heading).
+- **Unexplored gain** (``unexplored_gain``): the semantic term becomes
+  L' = (1 - w) L + w G, G in [0, 1] the unexplored area within ``gain_radius_m`` of the
+  exploratory nodes a neighbor leads to, over the largest such area among the neighbors.
+  L' stays in [0, 1], so the hierarchy (exploration, then efficiency, then L') is unchanged.
+
+Cells and metres as in the map; yaw in radians (0 = +row, growing towards +col).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlusConfig:
+    """Settings of voronav-plus's additions (metres, m^2)."""
+
+    sector_lookaround: bool = True
+    sector_radius_m: float = 3.0  # how far a look-around is expected to reveal floor (within the 5 m depth range)
+    sector_min_unexplored_m2: float = 0.5  # a sector with less unexplored floor is not worth a turn
+    unexplored_gain: bool = True
+    gain_weight: float = 0.5  # w in L' = (1 - w) L + w G
+    gain_radius_m: float = 2.0  # unexplored area counted around each exploratory node
+
+    def __post_init__(self) -> None:
+        for name in ("sector_radius_m", "sector_min_unexplored_m2", "gain_radius_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"PlusConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        if not 0 <= self.gain_weight <= 1:
+            raise ValueError(f"PlusConfig.gain_weight must be in [0, 1], got {self.gain_weight!r}")
+
+
+def sector_unexplored_m2(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[float, float], yaw: float,
+                         radius_m: float, cell_m: float, sectors: int = 12) -> np.ndarray:
+    """(sectors,) m^2 of unexplored cells that rays from the agent reach before a mapped
+    obstacle, within ``radius_m``, per sector; sector k is centred on heading ``yaw + k * 2 pi /
+    sectors`` (k = 1 is one right turn). ``explored``, ``obstacle``: (H, W) bool maps."""
+    width = 2 * math.pi / sectors
+    rays_per_sector = 15
+    angles = yaw + width * (np.arange(sectors * rays_per_sector) / rays_per_sector - 0.5 + 0.5 / rays_per_sector)
+    radii = np.arange(1.0, radius_m / cell_m, 1.0)
+    rows = np.floor(agent_rc[0] + radii[None, :] * np.cos(angles)[:, None]).astype(int)
+    cols = np.floor(agent_rc[1] + radii[None, :] * np.sin(angles)[:, None]).astype(int)
+    h, w = explored.shape
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    rows, cols = np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)
+    blocked = obstacle[rows, cols] | ~inside
+    open_ray = np.cumsum(blocked, axis=1) == 0  # samples before the first obstacle
+    unseen = open_ray & ~explored[rows, cols]
+    # each sample stands for the area of its ring slice: r dr dtheta (cells^2)
+    area = (unseen * radii[None, :]).sum(axis=1) * (width / rays_per_sector) * cell_m**2
+    return area.reshape(sectors, rays_per_sector).sum(axis=1)
+
+
+def lookaround_turns(unexplored_m2: np.ndarray, min_m2: float, views_per_side: int = 1) -> tuple[int, int]:
+    """(turns, direction): how many 30 deg turns face every sector worth seeing, and which way
+    (+1 right, -1 left), the shorter way round. A view covers the sectors within
+    ``views_per_side`` of its heading (79 deg field of view: one sector each side); sector 0 is
+    the view the agent already has. (0, +1) when no sector is worth a turn."""
+    n = len(unexplored_m2)
+    wanted = [k for k in range(1, n) if unexplored_m2[k] >= min_m2]
+    if not wanted:
+        return 0, +1
+    right = max(0, max(wanted) - views_per_side)
+    left = max(0, max(n - k for k in wanted) - views_per_side)
+    return (right, +1) if right <= left else (left, -1)
+
+
+def unexplored_near(explored: np.ndarray, obstacle: np.ndarray, cells: np.ndarray, radius_cells: float) -> float:
+    """Unexplored, non-obstacle cells within ``radius_cells`` of any of ``cells`` ((N, 2) int
+    (row, col)), counted once each."""
+    if len(cells) == 0:
+        return 0.0
+    r = int(math.ceil(radius_cells))
+    h, w = explored.shape
+    r0, r1 = max(int(cells[:, 0].min()) - r, 0), min(int(cells[:, 0].max()) + r + 1, h)
+    c0, c1 = max(int(cells[:, 1].min()) - r, 0), min(int(cells[:, 1].max()) + r + 1, w)
+    rows, cols = np.ogrid[r0:r1, c0:c1]
+    near = np.zeros((r1 - r0, c1 - c0), bool)
+    for row, col in cells:
+        near |= (rows - row) ** 2 + (cols - col) ** 2 <= radius_cells**2
+    return float(np.count_nonzero(near & ~explored[r0:r1, c0:c1] & ~obstacle[r0:r1, c0:c1]))
+
+
+def blend_gain(semantic: np.ndarray | None, gain_cells: np.ndarray, weight: float) -> np.ndarray:
+    """L' = (1 - w) L + w G with G = gain / max gain (0 when no neighbor has any); L = 0 when
+    ``semantic`` is None. All (n,)."""
+    gain = np.asarray(gain_cells, dtype=float)
+    g = gain / gain.max() if gain.size and gain.max() > 0 else np.zeros_like(gain)
+    base = np.zeros_like(g) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
+    return (1.0 - weight) * base + weight * g
