@@ -19,7 +19,9 @@ the env built once beforehand): ``episode_s`` the seconds of one exploring episo
 generated houses) lacking a goal category, that category as the target, so the agent
 explores to the step limit; median of three runs. ``episode_full_s`` the same episode with
 ``env.full_frames`` (every pixel of every frame cast, RGB included), run once between them;
-``episode_identical`` whether the two gave the same record.
+``episode_cpu_s`` and ``episode_full_cpu_s`` their CPU seconds (steadier than wall time on
+a machine shared with other work); ``episode_identical`` whether all runs gave the same
+record. ``load_average`` is the machine's before and after the whole benchmark.
 """
 
 from __future__ import annotations
@@ -72,21 +74,21 @@ def _exploring_episode(spec: str, settings):
     return house, episode, cache
 
 
-def _episode_seconds(settings, house, episode, cache) -> tuple[float, dict]:
-    """Wall seconds and record of one Voronoi-agent episode run as ``voronav eval`` runs it;
-    building the env (per house, not per episode) is not timed."""
+def _episode_seconds(settings, house, episode, cache) -> tuple[float, float, dict]:
+    """Wall seconds, CPU seconds and record of one Voronoi-agent episode run as ``voronav
+    eval`` runs it; building the env (per house, not per episode) is not timed."""
     from voronav.eval.runner import agent_pixels, run_episode
     from voronav.planning.agents import make_agent
     from voronav.sim.env import ObjectNavEnv
 
     env = ObjectNavEnv(house, settings.env, goal_cache=cache, pixels=agent_pixels(settings))
     agent = make_agent("voronoi", settings)
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     record = run_episode(env, agent, episode, agent_name="voronoi", run="bench", seed=0, config=settings.eval)
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     if record["error"]:
         raise RuntimeError(f"bench: the episode in house {house.id!r} failed: {record['error']}")
-    return seconds, record
+    return seconds, cpu, record
 
 
 def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps: int = 150, pin: bool = True,
@@ -102,6 +104,7 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
     from voronav.sim.env import ObjectNavEnv
     from voronav.sim.renderer import PixelGrid, Renderer
 
+    load_before = os.getloadavg()
     cpu = _pin_one_core() if pin else None
     spec = houses or "generated:10:0"
     house, episode, cache = _exploring_episode(spec, settings)
@@ -194,24 +197,29 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
     }
     # Whole episodes last, after the stage episode has compiled and warmed everything up.
     result.update(_episodes(settings, episode_houses, episode_steps))
+    result["load_average"] = {"before": [round(v, 2) for v in load_before],
+                              "after": [round(v, 2) for v in os.getloadavg()]}
     return result
 
 
 def _episodes(settings, spec: str, steps: int) -> dict:
-    """``episode_s`` (median of three), ``episode_full_s`` (one, between them) and what they ran."""
+    """``episode_s`` (median of three), ``episode_full_s`` (one, between them), their CPU
+    seconds (steadier than wall time on a shared machine) and what they ran."""
     house, episode, cache = _exploring_episode(spec, settings)
     lazy = dataclasses.replace(settings, env=dataclasses.replace(settings.env, max_steps=steps, full_frames=False))
     full = dataclasses.replace(lazy, env=dataclasses.replace(lazy.env, full_frames=True))
     runs = [_episode_seconds(s, house, episode, cache) for s in (lazy, full, lazy, lazy)]
-    lazy_runs = [runs[0], runs[2], runs[3]]
-    same = all(_outcome(r) == _outcome(runs[0][1]) for _, r in runs)
+    lazy_runs, full_run = [runs[0], runs[2], runs[3]], runs[1]
+    record = runs[0][2]
     return {
-        "episode_s": round(statistics.median(t for t, _ in lazy_runs), 3),
-        "episode_full_s": round(runs[1][0], 3),
-        "episode_identical": same,
-        "episode_steps": runs[0][1]["steps"],
+        "episode_s": round(statistics.median(t for t, _, _ in lazy_runs), 3),
+        "episode_full_s": round(full_run[0], 3),
+        "episode_cpu_s": round(statistics.median(c for _, c, _ in lazy_runs), 3),
+        "episode_full_cpu_s": round(full_run[1], 3),
+        "episode_identical": all(_outcome(r) == _outcome(record) for _, _, r in runs),
+        "episode_steps": record["steps"],
         "episode_house": house.id,
-        "episode_explored_m2": round(runs[0][1]["explored_area_m2"], 1),
+        "episode_explored_m2": round(record["explored_area_m2"], 1),
     }
 
 

@@ -163,7 +163,7 @@ def test_csv_carries_intervals_and_empty_cells_for_missing_fields(tmp_path):
     assert float(rows[1]["spl_lo"]) == float(rows[1]["spl_hi"]) == 0.5
 
 
-DOCS_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
+DOCS_RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results" / "before"  # fixed files, not rewritten by runs
 
 
 def test_json_means_are_plain_averages_and_intervals_contain_them(tmp_path, capsys):

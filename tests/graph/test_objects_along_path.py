@@ -63,7 +63,7 @@ def test_two_objects_of_one_category_are_two_entries():
 def test_objects_along_an_exploratory_path_of_an_rvg():
     occ = paint_map((70, 70), [(30, 5, 40, 65), (5, 40, 30, 50), (40, 40, 62, 50)], unexplored=[(0, 38, 5, 52)])
     explored, obstacle = masks(occ)
-    rvg = extract_rvg(explored, obstacle, (35, 8), RVGConfig(cell_m=0.1, work_cell_m=0.1))
+    rvg = extract_rvg(explored, obstacle, (35, 8), RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5))
     maps = np.zeros((2, 70, 70), dtype=bool)
     maps[0, 10:13, 41:43] = True  # in the north branch the path runs up
     maps[1, 55:58, 41:43] = True  # in the south branch, off the path

@@ -12,7 +12,7 @@ from voronav.graph.command import rvg_command
 from voronav.graph.synthetic import paint_map
 
 # Plus-shaped corridors at 10 cm cells, north and east ends open onto unexplored space.
-PLUS_OPEN = paint_map((61, 61), [(25, 5, 35, 56), (5, 25, 56, 35)],
+PLUS_OPEN = paint_map((61, 61), [(23, 5, 37, 56), (5, 23, 56, 37)],  # arms 1.4 m wide: 1 m frontier fragments
                       unexplored=[(0, 23, 5, 37), (23, 56, 37, 61)])
 
 

@@ -11,7 +11,7 @@ from voronav.graph.rvg import extract_rvg
 from voronav.graph.synthetic import FREE, OBSTACLE, UNEXPLORED, masks, paint_map
 from voronav.graph.work_grid import coarsen, map_path
 
-CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_radius_m=0.0, smooth_radius_m=0.1)  # the cleaning steps, without the erosion
+CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5, agent_radius_m=0.0, smooth_radius_m=0.1)  # the cleaning steps, without the erosion
 ROOM = paint_map((40, 40), [(5, 5, 35, 35)])  # 3 m square room, walls around, unexplored outside
 
 
@@ -54,7 +54,7 @@ def test_agent_far_from_free_space_gives_an_empty_rvg(agent):
 
 
 def test_snap_radius_is_a_setting():
-    wide = RVGConfig(cell_m=0.1, work_cell_m=0.1, agent_snap_m=1.0, agent_radius_m=0.0, smooth_radius_m=0.1)
+    wide = RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5, agent_snap_m=1.0, agent_radius_m=0.0, smooth_radius_m=0.1)
     assert rvg_of(ROOM, (0, 0), wide).agent_rc == (5, 6)  # the corner cell (5, 5) is smoothed off
 
 
@@ -88,7 +88,7 @@ def test_smoothing_cuts_slivers():
     explored, obstacle = masks(occ)
     space = free_space(explored, obstacle, (20, 20), CFG)
     assert space.free[20, 20] and not space.free[19, 45]
-    raw = free_space(explored, obstacle, (20, 20), RVGConfig(cell_m=0.1, work_cell_m=0.1, smooth_radius_m=0.0))
+    raw = free_space(explored, obstacle, (20, 20), RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5, smooth_radius_m=0.0))
     assert raw.free[19, 45]
 
 
@@ -106,7 +106,7 @@ def test_small_unexplored_pockets_are_not_frontier():
     occ[3:5, 15:20] = UNEXPLORED  # ... enclosing an unseen 0.1 m^2 pocket at the wall's foot
     explored, obstacle = masks(occ)
     assert not free_space(explored, obstacle, (20, 20), CFG).frontier.any()
-    keep_all = RVGConfig(cell_m=0.1, work_cell_m=0.1, min_unexplored_m2=0.0)
+    keep_all = RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.0)
     assert free_space(explored, obstacle, (20, 20), keep_all).frontier[4, 15:20].all()
     # Unexplored space reaching the array's border goes on outside it: never a pocket,
     # though here only 0.37 m^2 of it is inside.

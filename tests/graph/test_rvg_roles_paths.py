@@ -9,7 +9,7 @@ from voronav.graph.config import RVGConfig
 from voronav.graph.rvg import extract_rvg
 from voronav.graph.synthetic import masks, paint_map
 
-CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1)
+CFG = RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5)
 
 
 def rvg_of(occ, agent, cfg=CFG):
@@ -40,8 +40,8 @@ def test_end_touching_unexplored_space_is_exploratory_and_end_at_wall_is_not():
 
 def test_exploratory_needs_the_frontier_within_clearance_plus_the_configured_distance():
     # The west end lies about 4 m from the frontier at the east end.
-    usual = rvg_of(CORRIDOR, (15, 30), RVGConfig(cell_m=0.1, work_cell_m=0.1, frontier_dist_m=0.3))
-    wide = rvg_of(CORRIDOR, (15, 30), RVGConfig(cell_m=0.1, work_cell_m=0.1, frontier_dist_m=4.5))
+    usual = rvg_of(CORRIDOR, (15, 30), RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5, frontier_dist_m=0.3))
+    wide = rvg_of(CORRIDOR, (15, 30), RVGConfig(cell_m=0.1, work_cell_m=0.1, min_frontier_m=0.2, min_unexplored_m2=0.5, frontier_dist_m=4.5))
     assert not node_near(usual, 15, 10, within=6).exploratory
     assert node_near(wide, 15, 10, within=6).exploratory
 

@@ -152,3 +152,15 @@ def test_step_breakdown_adds_up_and_every_subgoal_is_logged():
         assert total == info["steps"] - int(info["stopped"]), name
         assert len(stats.log) == stats.decisions > 0
         assert {e["kind"] for e in stats.log} >= {"target", "frontier" if name == "frontier" else "node"}
+
+
+def test_small_frontier_clusters_are_used_when_no_large_one_is_left():
+    # One 0.5 m gap (10 cells of frontier) out of a closed room: below frontier_min_cells (20),
+    # but the only way on; before, the agent gave up after its first look-around.
+    occ = paint_map((80, 80), [(10, 10, 70, 70), (70, 35, 72, 45)], unexplored=[(72, 30, 80, 50)])
+    agent = navigator()
+    selector = FrontierSelector(agent.config and SelectorConfig())
+    found = selector.candidates(_context(agent, occ, (40, 40)))
+    assert len(found) == 1 and len(found[0][0]) < SelectorConfig().frontier_min_cells
+    strict = FrontierSelector(SelectorConfig(frontier_noise_cells=20))
+    assert strict.candidates(_context(agent, occ, (40, 40))) == []

@@ -80,3 +80,18 @@ def test_unexplored_gain_prefers_the_neighbor_that_leads_to_more_unexplored_spac
     assert blended[1] > blended[0]  # the gain outweighs a small semantic edge
     assert np.allclose(blend_gain(np.array([0.6, 0.4]), np.array([small, large]), 0.0), [0.6, 0.4])  # off: L alone
     assert blend_gain(None, np.zeros(2), 0.5).tolist() == [0.0, 0.0]
+
+
+def test_straight_to_the_exploratory_node_and_switched_off():
+    from tests.planning.test_navigation_fixes import _context
+    from voronav.graph.synthetic import paint_map
+
+    # A room with a side passage (rows 90-120) into unexplored space, and a second room beyond a door.
+    occ = paint_map((120, 300), [(30, 10, 90, 120), (30, 130, 90, 240), (50, 120, 70, 130), (90, 60, 120, 80)],
+                    obstacles=[(50, 170, 70, 190)], unexplored=[(30, 240, 90, 300), (100, 60, 120, 80)])
+    for direct in (True, False):
+        agent = navigator("voronav-plus", [f"agent.plus.direct_to_exploratory={str(direct).lower()}",
+                                           "agent.rvg.min_unexplored_m2=0.5", "agent.rvg.min_frontier_m=0.2"])  # a 1 m passage
+        goal = agent.selector.choose(_context(agent, occ, (60, 30), step=1))
+        assert goal.kind == "node" and goal.toward is not None
+        assert (goal.cell == goal.toward) == direct  # the exploratory node itself, or the neighbor on the way

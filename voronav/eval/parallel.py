@@ -86,16 +86,12 @@ def _threads_per_worker(workers: int) -> Iterator[None]:
 def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method: str = "spawn") -> Iterator[dict]:
     """Results of all chunks from ``workers`` processes (``start_method`` "spawn" or
     "forkserver": no fork, so no native library state is copied into the workers).
-    Raises WorkerError when the agent cannot be built or the workers die with episodes left.
-
-    Chunks are handed out longest first (by their episodes' summed start-to-goal geodesic
-    distance, what an episode's length grows with), so that the chunks the workers finish on
-    are short ones: in house order, one long house taken last keeps a worker busy alone."""
+    Raises WorkerError when the agent cannot be built or the workers die with episodes left."""
     if not chunks:
         return
     ctx = multiprocessing.get_context(start_method)
     tasks, results = ctx.Queue(), ctx.Queue()
-    for chunk in sorted(chunks, key=lambda c: -sum(ep.geodesic_distance for ep in c[1])):
+    for chunk in chunks:
         tasks.put(chunk)
     n = min(workers, len(chunks))
     for _ in range(n):

@@ -33,8 +33,8 @@ class RVGConfig:
     merge_dist_m: float = 0.5  # two non-terminal nodes joined by an edge shorter than this become one
     prune_length_m: float = 0.75  # a dead end whose free space reaches less than this beyond its junction's is pruned
     frontier_dist_m: float = 0.3  # an end node is exploratory if unexplored space lies within clearance + this
-    min_frontier_m: float = 0.2  # frontier fragments with fewer cells than this length are ignored
-    min_unexplored_m2: float = 0.5  # unexplored pockets smaller than this (under furniture) are no frontier
+    min_frontier_m: float = 1.0  # frontier fragments shorter than this are ignored (1 m, as the frontier baseline's clusters; swept)
+    min_unexplored_m2: float = 2.0  # unexplored pockets smaller than this (under furniture) are no frontier (swept)
 
     def __post_init__(self) -> None:
         if not (self.cell_m > 0 and math.isfinite(self.cell_m)):

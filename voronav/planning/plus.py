@@ -12,6 +12,13 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
   ``sector_radius_m``; turn the shorter way round. No such sector: no turn at all. The
   farsight panorama is then the frames taken here (the facing view of a sector skipped is the
   one nearest in heading).
+- **Straight to the exploratory node** (``direct_to_exploratory``, off by default: on the dev
+  houses it lowered SPL, see docs/results.md): SPL counts path length,
+  not turns, and going node by node along the graph zig-zags through room centres. The
+  decision is VoroNav's (the neighbor with the largest W); the subgoal is the exploratory
+  node its best path leads to, reached by the FMM planner on a direct path, without
+  re-deciding at the nodes passed on the way (it still re-decides when that node leaves the
+  graph).
 - **Unexplored gain** (``unexplored_gain``): the semantic term becomes
   L' = (1 - w) L + w G, G in [0, 1] the unexplored area within ``gain_radius_m`` of the
   exploratory nodes a neighbor leads to, over the largest such area among the neighbors.
@@ -33,6 +40,7 @@ class PlusConfig:
     """Settings of voronav-plus's additions (metres, m^2)."""
 
     sector_lookaround: bool = True
+    direct_to_exploratory: bool = False  # tried, and off: on the dev houses it cost SPL (docs/results.md)
     sector_radius_m: float = 3.0  # how far a look-around is expected to reveal floor (within the 5 m depth range)
     sector_min_unexplored_m2: float = 0.5  # a sector with less unexplored floor is not worth a turn
     unexplored_gain: bool = True

@@ -38,10 +38,14 @@ class SelectorConfig:
     # Frontier and L3MVN choose a new global goal this often, as SemExp and L3MVN do (every
     # 25 steps); 0 = only on arrival or failure.
     decision_interval_steps: int = 25
-    frontier_min_cells: int = 4  # smaller frontier clusters are noise (L3MVN)
+    # Frontier clusters smaller than this are chosen only when no larger one is reachable: the
+    # sweep on the dev houses (docs/results.md) favours 20 cells (1 m of frontier); smaller
+    # ones are mostly nooks behind furniture, but sometimes the only way on.
+    frontier_min_cells: int = 20
+    frontier_noise_cells: int = 4  # clusters smaller than this are noise, never goals (L3MVN)
     frontier_obstacle_margin_m: float = 0.1  # frontier cells this close to obstacles are dropped
     min_goal_distance_m: float = 0.5  # goals nearer than this are already reached: skip them
-    random_radius_m: tuple[float, float] = (1.0, 6.0)  # random goals: unexplored cells this far away
+    random_radius_m: tuple[float, float] = (2.0, 8.0)  # random goals: unexplored cells this far away (swept)
     random_tries: int = 50
     object_radius_m: float = 1.0  # objects within this of an exploratory path are "along" it
     l3mvn_object_radius_m: float = 2.0  # L3MVN: objects within this of a frontier describe it
@@ -53,7 +57,7 @@ class SelectorConfig:
                      "frontier_obstacle_margin_m", "object_radius_m", "l3mvn_object_radius_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"SelectorConfig.{name} must be >= 0, got {getattr(self, name)!r}")
-        for name in ("node_check_steps", "frontier_min_cells", "random_tries"):
+        for name in ("node_check_steps", "frontier_min_cells", "frontier_noise_cells", "random_tries"):
             if not getattr(self, name) >= 1:
                 raise ValueError(f"SelectorConfig.{name} must be >= 1, got {getattr(self, name)!r}")
         if self.decision_interval_steps < 0:
@@ -100,12 +104,14 @@ class FrontierSelector:
 
     def candidates(self, ctx: SelectionContext) -> list[tuple[np.ndarray, float]]:
         """Reachable frontier clusters as (cells (N, 2) full-map (row, col), path distance m),
-        nearest first; clusters nearer than ``min_goal_distance_m`` are left out (reached)."""
+        nearest first: those of at least ``frontier_min_cells`` cells, or when none of them is
+        reachable, those of at least ``frontier_noise_cells``; clusters nearer than
+        ``min_goal_distance_m`` are left out (reached)."""
         cfg, m = self.config, ctx.map
         window = m.explored_bbox(margin_cells=2)
         frontier = frontier_mask(m.explored_mask(window), m.obstacle_mask(window),
                                  int(round(cfg.frontier_obstacle_margin_m / m.grid.cell_m))) & ~ctx.failed[window]
-        clusters = frontier_clusters(frontier, cfg.frontier_min_cells)
+        clusters = frontier_clusters(frontier, min(cfg.frontier_noise_cells, cfg.frontier_min_cells))
         if not clusters:
             return []
         dist = ctx.policy.distance_from(m.obstacle_mask(), m.trail_mask(), ctx.agent_rc, window=window)
@@ -116,7 +122,8 @@ class FrontierSelector:
             d = float(dist[cells[:, 0], cells[:, 1]].min())
             if cfg.min_goal_distance_m <= d < math.inf:
                 out.append((cells, d))
-        return sorted(out, key=lambda c: c[1])
+        large = [c for c in out if len(c[0]) >= cfg.frontier_min_cells]
+        return sorted(large or out, key=lambda c: c[1])
 
     @staticmethod
     def subgoal(ctx: SelectionContext, cells: np.ndarray, distance_m: float, reason: str, **log) -> Subgoal:
@@ -252,8 +259,11 @@ class VoronoiSelector:
             log["toward"] = list(toward)
         if result is not None and result.log:
             log["scorer"] = result.log
-        return Subgoal(point_mask(ctx.map.grid.shape, (chosen.row, chosen.col)), "node", look_around_on_arrival=True,
-                       cell=(chosen.row, chosen.col), node=chosen.id, toward=toward, reason="W = P + C + L", log=log)
+        goal, reason = (chosen.row, chosen.col), "W = P + C + L"
+        if toward is not None and self.plus is not None and self.plus.direct_to_exploratory:
+            goal, reason = toward, "W = P + C + L, straight to the exploratory node"
+        return Subgoal(point_mask(ctx.map.grid.shape, goal), "node", look_around_on_arrival=True,
+                       cell=goal, node=chosen.id, toward=toward, reason=reason, log=log)
 
     def _path_cost(self, ctx: SelectionContext, rvg: RVG, path: ExploratoryPath) -> float:
         """Tie-break cost of an exploratory path: its length, or 0 when it goes on toward the
@@ -337,6 +347,8 @@ class VoronoiSelector:
         to_agent = np.hypot(*(nodes - ctx.agent_rc).T) * cell
         to_origin = np.hypot(*(nodes - subgoal.origin_rc).T) * cell
         # reaching the subgoal itself is the local policy's to judge (with its reach)
+        if self.plus is not None and self.plus.direct_to_exploratory:
+            return None  # voronav-plus heads for the exploratory node itself: no stop on the way
         reached = (to_agent <= cfg.node_reach_m) & (to_origin > cfg.node_track_m) & (to_goal > cfg.node_track_m)
         return "arrived" if reached.any() else None
 
