@@ -286,7 +286,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = with_config(sub.add_parser("bench", help="median milliseconds per pipeline stage"))
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--houses", default=None, help="house source for the benchmark (default: generated:10:0)")
+    p.add_argument("--houses", default=None, help="house source (default: the large benchmark's houses, generated-large:16:0)")
     p.add_argument("--repeats", type=int, default=30)
     p.set_defaults(func=_cmd_bench)
 
@@ -296,7 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "it fixes houses, episodes and their settings (see voronav/eval/benchmarks.py)")
     p.add_argument("--houses", default=None,
                    help="house .json, directory, split .jsonl.gz, generated:N[:SEED] or generated-large:N[:SEED] "
-                        "(default: the small benchmark, generated:10:0)")
+                        "(default: the large benchmark, generated-large:16:0)")
     p.add_argument("--episodes", default=None, help="EPISODES.json.gz to run (default: sample --per-house per house)")
     p.add_argument("--per-house", type=int, default=None, help="episodes sampled per house without --episodes (default 2)")
     p.add_argument("--episode-seed", type=int, default=None,

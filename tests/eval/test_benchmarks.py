@@ -18,9 +18,10 @@ from tests.eval.test_runner import AGENT_PATH, SMALL as SMALL_SETTINGS
 
 
 def test_definitions():
-    assert {"small", "large"} <= set(BENCHMARKS) and DEFAULT_BENCHMARK is SMALL
+    assert {"small", "large"} <= set(BENCHMARKS) and DEFAULT_BENCHMARK is LARGE
     assert (SMALL.id, LARGE.id) == ("small-v1", "large-v1")
-    assert (DEFAULT_HOUSES, DEFAULT_PER_HOUSE) == (SMALL.houses, SMALL.per_house) == ("generated:10:0", 2)
+    assert (DEFAULT_HOUSES, DEFAULT_PER_HOUSE) == (LARGE.houses, LARGE.per_house)
+    assert (SMALL.houses, SMALL.per_house) == ("generated:10:0", 2)
     assert LARGE.houses.startswith("generated-large:") and "episodes.min_geodesic_m=4.0" in LARGE.overrides
     n, _ = parse_generated_spec(LARGE.houses)
     assert 20 <= n * LARGE.per_house <= 40  # a minute or two per agent on a laptop CPU
@@ -37,7 +38,7 @@ def test_large_episodes_start_far_from_the_goal():
 
 
 def test_selection_and_conflicts():
-    assert select_benchmark(None) is SMALL  # a bare `voronav eval`
+    assert select_benchmark(None) is DEFAULT_BENCHMARK is LARGE  # a bare `voronav eval`
     assert select_benchmark(None, houses="generated:2") is None  # a custom evaluation
     assert select_benchmark(None, per_house=3) is None
     assert select_benchmark("large") is LARGE
@@ -60,8 +61,12 @@ def test_cli_benchmark_in_every_record(tmp_path, capsys):
     assert cli.main(args) == 0
     records = list(read_results(out))
     assert len(records) == 2 and {r["benchmark"] for r in records} == {"small-v1"}
-    # A bare eval is the small benchmark: the same run, so it resumes.
-    assert cli.main([a for a in args if a not in ("--benchmark", "small")]) == 0
+    # A bare eval is the default benchmark: the same run as naming it, so it resumes.
+    bare = [a for a in args if a not in ("--benchmark", "small")]
+    assert cli.main(bare) == 0
+    assert {r["benchmark"] for r in read_results(out)} == {"small-v1", DEFAULT_BENCHMARK.id}
+    capsys.readouterr()
+    assert cli.main(bare[:1] + ["--benchmark", DEFAULT_BENCHMARK.name] + bare[1:]) == 0
     assert "0 run now, 2 already" in capsys.readouterr().out
 
 

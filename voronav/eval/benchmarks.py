@@ -5,7 +5,7 @@ the settings that define its task. Its :attr:`Benchmark.id` (``large-v1``) goes 
 result record (``benchmark``) and into the run id, so results of different definitions
 never merge in ``voronav report``. Change anything in a definition and raise its version.
 
-- ``small``: the embedded default, 10 generated homes of 1-10 rooms, 2 episodes each.
+- ``small``: 10 generated homes of 1-10 rooms, 2 episodes each.
   Agents reach 90-100 % Success there: it checks that an agent works, it hardly ranks them.
 - ``large``: 16 HM3D-scale homes of 8-14 rooms along hallways (``generated-large``), 2 hard
   episodes each (start at least 4 m geodesic from the nearest goal view point); about a
@@ -45,7 +45,10 @@ LARGE = Benchmark("large", 1, "generated-large:16:0", per_house=2, episode_seed=
                   description="16 HM3D-scale homes of 8-14 rooms, 2 hard episodes each (start >= 4 m geodesic from the goal)")
 
 BENCHMARKS: dict[str, Benchmark] = {b.name: b for b in (SMALL, LARGE)}
-DEFAULT_BENCHMARK = SMALL  # what a bare `voronav eval` runs
+# What a bare `voronav eval` runs: `large`, where agents differ (small gives VoroNav Success
+# 100; on large the agents' SPL spreads over 48-55, docs/results.md), and one agent still
+# takes about two minutes on a laptop core.
+DEFAULT_BENCHMARK = LARGE
 
 
 def get_benchmark(name: str) -> Benchmark:
