@@ -48,7 +48,8 @@ def save_episode_picture(path: str | Path, env, agent, result: dict, rvg_config:
     ax_map.set_xlim(window[1].start, window[1].stop)
     ax_map.set_ylim(window[0].start, window[0].stop)
     ax_map.set_title(f"agent map: {agent.name}, target {memory.target}", fontsize=9)
-    ax_map.legend(loc="upper right", fontsize=6)
+    if ax_map.get_legend_handles_labels()[0]:  # the target may never have been mapped
+        ax_map.legend(loc="upper right", fontsize=6)
 
     goals = env.goal_cache.goals(env.house, memory.target)
     draw_house(ax_house, env.house, env.navgrid, goals, env.state.episode, label_objects=True)
