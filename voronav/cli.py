@@ -205,9 +205,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
         write_csv,
     )
 
-    with _brief_warnings("report"):
-        records = load_results(args.results)
-        summaries = summarize(records, **_bootstrap_options(args))
+    records = load_results(args.results)
+    summaries = summarize(records, **_bootstrap_options(args))
     if args.json:
         for row in json_rows(summaries):
             print(json.dumps(row))
@@ -235,9 +234,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         select_run,
     )
 
-    with _brief_warnings("compare"):
-        a = select_run(load_results([args.a]), args.a, args.run_a, "--run-a")
-        b = select_run(load_results([args.b]), args.b, args.run_b, "--run-b")
+    a = select_run(load_results([args.a]), args.a, args.run_a, "--run-a")
+    b = select_run(load_results([args.b]), args.b, args.run_b, "--run-b")
     result = compare(a, b, path_a=args.a, path_b=args.b, **_bootstrap_options(args))
     if args.json:
         print(json.dumps(compare_json(result)))

@@ -25,7 +25,7 @@ import numpy as np
 from scipy import ndimage
 
 from voronav.geometry.camera import CameraConfig
-from voronav.geometry.masks import EIGHT, disk_mask
+from voronav.geometry.masks import EIGHT, disk_mask, inflate
 from voronav.geometry.pose import Pose
 from voronav.mapping.config import MapConfig
 from voronav.mapping.semantic_map import SemanticMap
@@ -329,7 +329,7 @@ class Navigator:
         pad = int(math.ceil(radius)) + 1
         r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, m.failed.shape[0])
         c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad + 1, m.failed.shape[1])
-        m.failed[r0:r1, c0:c1] |= ndimage.distance_transform_edt(~finished.mask[r0:r1, c0:c1]) <= radius
+        m.failed[r0:r1, c0:c1] |= inflate(finished.mask[r0:r1, c0:c1], radius)
 
     def _looked_around_near(self, pose: Pose, last_only: bool = False) -> bool:
         """Whether the agent already turned a full circle within ``revisit_radius_m`` of here
@@ -355,18 +355,21 @@ class Navigator:
         """The stop band around the mapped target: cells within ``stop_distance_m`` of a target
         cell measured around the map's walls (None until enough of the target is on the map)."""
         m = self.memory
-        cells = m.map.category_mask(m.target) & ~m.ignored_target
-        if np.count_nonzero(cells) < self.config.target_min_cells:
+        box = m.map.explored_bbox()  # every category count lies inside it: no full-map scan per step
+        found = m.map.category_mask(m.target, box) & ~m.ignored_target[box]
+        if np.count_nonzero(found) < self.config.target_min_cells:
             return None
         cell_m = m.map.grid.cell_m
-        rows, cols = np.nonzero(cells)
+        rows, cols = np.nonzero(found)
+        rows, cols = rows + box[0].start, cols + box[1].start
         pad = int(math.ceil(self.config.stop_distance_m / cell_m)) + 2
-        h, w = cells.shape
-        window = np.s_[max(rows.min() - pad, 0):min(rows.max() + pad + 1, h),
-                       max(cols.min() - pad, 0):min(cols.max() + pad + 1, w)]
-        seeds = cells[window]
+        h, w = m.map.grid.shape
+        r0, c0 = max(rows.min() - pad, 0), max(cols.min() - pad, 0)
+        window = np.s_[r0:min(rows.max() + pad + 1, h), c0:min(cols.max() + pad + 1, w)]
+        seeds = np.zeros((window[0].stop - r0, window[1].stop - c0), bool)
+        seeds[rows - r0, cols - c0] = True
         distance = fmm_distance(seeds, seeds | ~m.map.wall_mask(window), cell_m)
-        mask = np.zeros_like(cells)
+        mask = np.zeros((h, w), bool)
         mask[window] = distance <= self.config.stop_distance_m
         return Subgoal(mask, "target", reason="target on the map")
 

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from voronav.geometry.masks import inflate
+
 
 @dataclass(frozen=True)
 class PlusConfig:
@@ -100,10 +102,9 @@ def unexplored_near(explored: np.ndarray, obstacle: np.ndarray, cells: np.ndarra
     h, w = explored.shape
     r0, r1 = max(int(cells[:, 0].min()) - r, 0), min(int(cells[:, 0].max()) + r + 1, h)
     c0, c1 = max(int(cells[:, 1].min()) - r, 0), min(int(cells[:, 1].max()) + r + 1, w)
-    rows, cols = np.ogrid[r0:r1, c0:c1]
     near = np.zeros((r1 - r0, c1 - c0), bool)
-    for row, col in cells:
-        near |= (rows - row) ** 2 + (cols - col) ** 2 <= radius_cells**2
+    near[cells[:, 0] - r0, cells[:, 1] - c0] = True
+    near = inflate(near, radius_cells)
     return float(np.count_nonzero(near & ~explored[r0:r1, c0:c1] & ~obstacle[r0:r1, c0:c1]))
 
 

@@ -115,7 +115,7 @@ class Recovery:
     def note_distance(self, distance_m: float) -> None:
         """The planned distance to the goal at this call (for the progress timeout)."""
         st = self.state
-        if distance_m <= st.best_distance_m - self.config.goal_progress_m or math.isinf(st.best_distance_m):
+        if distance_m <= st.best_distance_m - self.config.goal_progress_m:  # the first call always (best = inf)
             st.best_distance_m, st.since_progress = distance_m, 0
         else:
             st.since_progress += 1

@@ -281,7 +281,8 @@ class VoronoiSelector:
         return math.hypot(a[0] - b[0], a[1] - b[1]) * ctx.map.grid.cell_m
 
     def _distance_m(self, ctx: SelectionContext, row: float, col: float) -> float:
-        return math.hypot(row - ctx.agent_rc[0], col - ctx.agent_rc[1]) * ctx.map.grid.cell_m
+        """Metres from the agent to cell (row, col)."""
+        return self._distance_cells_m(ctx, ctx.agent_rc, (row, col))
 
     def _usable_neighbors(self, ctx: SelectionContext, rvg: RVG) -> list[int]:
         """Neighbors of the agent node that did not fail and that the agent does not already stand at."""
