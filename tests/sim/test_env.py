@@ -5,6 +5,7 @@ import pytest
 
 from voronav.geometry.camera import CameraConfig
 from voronav.sim.env import (
+    label_vocabulary,
     LOOK_DOWN,
     LOOK_UP,
     MOVE_FORWARD,
@@ -142,3 +143,25 @@ def test_full_frames_setting_casts_everything_whatever_the_pixels(house_and_epis
     want, _ = ObjectNavEnv(house, SMALL).reset(options={"episode": episode})
     for name in ("rgb", "depth", "semantic", "instance"):
         np.testing.assert_array_equal(obs[name], want[name], err_msg=name)
+
+
+def test_ground_truth_labels_of_a_lazy_frame_equal_the_full_frames(house_and_episode):
+    """The ground-truth detector looks up only the cast pixels of a lazy frame; its label
+    image is the full frame's wherever the map reads it, and what the zeros give elsewhere."""
+    from voronav.mapping.config import MapConfig
+    from voronav.perception.detector import GroundTruthDetector
+
+    house, episode = house_and_episode
+    detector = GroundTruthDetector(label_vocabulary().names, MapConfig().categories)
+    lazy_env = ObjectNavEnv(house, SMALL, pixels=[PixelGrid(4, 2)])
+    full_env = ObjectNavEnv(house, SMALL)
+    lazy, _ = lazy_env.reset(options={"episode": episode})
+    full, _ = full_env.reset(options={"episode": episode})
+    for _ in range(4):  # several headings: some views hold map categories
+        lut = detector._lut
+        np.testing.assert_array_equal(detector.labels(lazy), lut[np.asarray(lazy["semantic"])])
+        np.testing.assert_array_equal(detector.labels(lazy)[2::4, 2::4], detector.labels(full)[2::4, 2::4])
+        lazy, *_ = lazy_env.step(TURN_RIGHT)
+        full, *_ = full_env.step(TURN_RIGHT)
+    frames_at(lazy, PixelGrid(2))  # two grids cast: the whole-frame lookup
+    np.testing.assert_array_equal(detector.labels(lazy), detector._lut[np.asarray(lazy["semantic"])])

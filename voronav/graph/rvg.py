@@ -16,9 +16,10 @@ nearest free cell within ``agent_snap_m``; ``RVG.agent_rc`` says where.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import networkx as nx
 import numpy as np
@@ -73,6 +74,19 @@ class ExploratoryPath:
     length_m: float
 
 
+@dataclass(frozen=True, eq=False)  # holds the graph: compared by identity
+class _Assembly:
+    """What ``RVG.edges`` and ``RVG.exploratory_paths`` are built from, on first use: the
+    reduced graph (work cells), its nodes in id order, the agent node and the exploratory
+    nodes (graph ids). Most RVGs are only asked for their nodes (the per-step review)."""
+
+    graph: nx.MultiGraph
+    order: tuple[int, ...]
+    agent: int | None
+    exploratory: frozenset[int]
+    work_cell_m: float
+
+
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class RVG:
     """Result of ``extract_rvg``.
@@ -82,14 +96,13 @@ class RVG:
     ``origin`` is the full-map cell of their (0, 0) corner, ``map_shape`` the full map's
     (H, W); ``full_mask`` pastes them into the map. agent_rc: the agent's full-map cell
     after snapping onto free space, None when it could not be placed. Empty (no nodes) for
-    degenerate inputs, see module doc.
+    degenerate inputs, see module doc. ``edges`` and ``exploratory_paths`` are computed when
+    first read.
     """
 
     nodes: tuple[RVGNode, ...]
-    edges: tuple[RVGEdge, ...]
     agent_node: int | None
     neighbors: tuple[int, ...]
-    exploratory_paths: tuple[ExploratoryPath, ...]
     skeleton: np.ndarray
     free: np.ndarray
     origin: tuple[int, int]
@@ -97,6 +110,7 @@ class RVG:
     agent_rc: tuple[int, int] | None
     cell_m: float
     work_factor: int
+    _assembly: _Assembly | None = field(default=None, repr=False)
 
     @property
     def empty(self) -> bool:
@@ -105,6 +119,37 @@ class RVG:
     def node(self, node_id: int) -> RVGNode:
         """The node with id ``node_id`` (ids are positions in ``nodes``)."""
         return self.nodes[node_id]
+
+    @functools.cached_property
+    def edges(self) -> tuple[RVGEdge, ...]:
+        """All edges, sorted by (u, v, length)."""
+        a = self._assembly
+        if a is None:
+            return ()
+        new_id = {n: i for i, n in enumerate(a.order)}
+        out = []
+        for u, v, data in a.graph.edges(data=True):
+            lo, hi = sorted((new_id[u], new_id[v]))
+            out.append(RVGEdge(lo, hi, self._map_path(oriented_path(data, a.order[lo])), data["length"] * a.work_cell_m))
+        out.sort(key=lambda e: (e.u, e.v, e.length_m))
+        return tuple(out)
+
+    @functools.cached_property
+    def exploratory_paths(self) -> tuple[ExploratoryPath, ...]:
+        """Shortest paths from the agent node to every other exploratory node, by target id."""
+        a = self._assembly
+        if a is None or a.agent is None:
+            return ()
+        new_id = {n: i for i, n in enumerate(a.order)}
+        routes = shortest_paths(a.graph, a.agent, set(a.exploratory))
+        return tuple(
+            ExploratoryPath(new_id[t], new_id[r.nodes[1]], tuple(new_id[n] for n in r.nodes),
+                            self._map_path(r.pixels), r.length * a.work_cell_m)
+            for t, r in sorted(routes.items(), key=lambda item: new_id[item[0]])
+        )
+
+    def _map_path(self, work_path: np.ndarray) -> np.ndarray:
+        return map_path(work_path, self.work_factor) + np.asarray(self.origin)
 
     def paths_via(self, neighbor: int) -> tuple[ExploratoryPath, ...]:
         """Exploratory paths leaving the agent node through ``neighbor``."""
@@ -121,8 +166,7 @@ class RVG:
 
 def _empty(shape: tuple[int, int], crop: Crop, cell_m: float, factor: int, free: np.ndarray | None = None) -> RVG:
     blank = np.zeros((0, 0), dtype=bool) if free is None else np.zeros_like(free)
-    return RVG((), (), None, (), (), blank, blank if free is None else free,
-               (crop.row0, crop.col0), shape, None, cell_m, factor)
+    return RVG((), None, (), blank, blank if free is None else free, (crop.row0, crop.col0), shape, None, cell_m, factor)
 
 
 def _check_inputs(explored, obstacle, agent_rc) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
@@ -164,14 +208,43 @@ def _reduced_graph(free: np.ndarray, frontier: np.ndarray, work: RVGConfig) -> t
     return skeleton, graph
 
 
+@dataclass
+class GraphCache:
+    """The reduced graph of the last extraction and what it was built from (work-grid free
+    space, frontier, crop origin, settings). Consecutive extractions often clean the map to
+    the same free space (the agent moved through space that was already mapped, or what it
+    saw changed nothing at the work grid's resolution): they reuse the graph and only
+    place the agent on it. The graph is never modified after it is built."""
+
+    origin: tuple[int, int] | None = None
+    free: np.ndarray | None = None
+    frontier: np.ndarray | None = None
+    config: RVGConfig | None = None
+    skeleton: np.ndarray | None = None
+    graph: nx.MultiGraph | None = None
+    hits: int = 0  # extractions that reused the graph (for profiling and tests)
+
+    def reduced_graph(self, origin: tuple[int, int], free: np.ndarray, frontier: np.ndarray,
+                      work: RVGConfig) -> tuple[np.ndarray, nx.MultiGraph]:
+        """``_reduced_graph(free, frontier, work)``, reused when all its inputs are unchanged."""
+        if (self.graph is not None and origin == self.origin and work == self.config
+                and np.array_equal(free, self.free) and np.array_equal(frontier, self.frontier)):
+            self.hits += 1
+            return self.skeleton, self.graph
+        self.skeleton, self.graph = _reduced_graph(free, frontier, work)
+        self.origin, self.free, self.frontier, self.config = origin, free, frontier, work
+        return self.skeleton, self.graph
+
+
 def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, int],
-                config: RVGConfig = RVGConfig()) -> RVG:
+                config: RVGConfig = RVGConfig(), cache: GraphCache | None = None) -> RVG:
     """The RVG of an occupancy map.
 
     explored, obstacle: (H, W) bool maps (cells seen; cells occupied). agent_rc: the agent's
     (row, col) cell, possibly outside free space or the map. Thresholds from ``config``;
     the graph is computed on work cells of ``config.work_factor`` map cells, and all
-    results are in map cells and metres.
+    results are in map cells and metres. ``cache``: a :class:`GraphCache` kept between
+    calls (the same result, faster when the cleaned free space did not change).
     """
     explored, obstacle, agent_rc = _check_inputs(explored, obstacle, agent_rc)
     shape = explored.shape
@@ -188,13 +261,15 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
     space = free_space(ex, ob, local_agent, work)
     if space.agent_rc is None:
         return _empty(shape, crop, config.cell_m, f, space.free)
-    skeleton, graph = _reduced_graph(space.free, space.frontier, work)
+    if cache is None:
+        skeleton, graph = _reduced_graph(space.free, space.frontier, work)
+    else:
+        skeleton, graph = cache.reduced_graph((crop.row0, crop.col0), space.free, space.frontier, work)
     moved = space.agent_rc != local_agent
     full_agent = tuple(int(v) for v in map_cell(space.agent_rc, f) + origin) if moved else agent_rc
     agent = agent_node(graph, space.agent_rc, space.free)
     neighbors = set(graph.neighbors(agent)) - {agent} if agent is not None else set()
     exploratory = exploratory_nodes(graph)
-    routes = shortest_paths(graph, agent, exploratory) if agent is not None else {}
 
     # Ids in raster order of the nodes' cells, so that equal maps give equal ids.
     order = sorted(graph.nodes, key=lambda n: graph.nodes[n]["rc"])
@@ -204,16 +279,6 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
         row, col = (int(v) for v in map_cell(graph.nodes[n]["rc"], f) + origin)
         nodes.append(RVGNode(new_id[n], row, col, node_role(n, agent, neighbors, exploratory), n in exploratory,
                              graph.degree(n), graph.nodes[n]["clearance"] * work.cell_m))
-    edges = []
-    for u, v, data in graph.edges(data=True):
-        a, b = sorted((new_id[u], new_id[v]))
-        edges.append(RVGEdge(a, b, map_path(oriented_path(data, order[a]), f) + origin, data["length"] * work.cell_m))
-    edges.sort(key=lambda e: (e.u, e.v, e.length_m))
-    paths = tuple(
-        ExploratoryPath(new_id[t], new_id[r.nodes[1]], tuple(new_id[n] for n in r.nodes),
-                        map_path(r.pixels, f) + origin, r.length * work.cell_m)
-        for t, r in sorted(routes.items(), key=lambda item: new_id[item[0]])
-    )
-    return RVG(tuple(nodes), tuple(edges), None if agent is None else new_id[agent],
-               tuple(sorted(new_id[n] for n in neighbors)), paths,
-               skeleton, space.free, (crop.row0, crop.col0), shape, full_agent, config.cell_m, f)
+    return RVG(tuple(nodes), None if agent is None else new_id[agent], tuple(sorted(new_id[n] for n in neighbors)),
+               skeleton, space.free, (crop.row0, crop.col0), shape, full_agent, config.cell_m, f,
+               _Assembly(graph, tuple(order), agent, frozenset(exploratory), work.cell_m))

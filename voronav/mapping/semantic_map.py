@@ -381,8 +381,12 @@ class SemanticMap:
     def obstacle_mask(self, window: Window | None = None) -> np.ndarray:
         """(M, M) bool: cells with at least ``obstacle_threshold`` obstacle points or a collision
         mark (or ``window`` of it)."""
-        win = window or np.s_[:, :]
-        return (self.obstacle_counts[win] >= self.config.obstacle_threshold) | self.collisions[win]
+        if window is None:  # nothing lies outside the written box: compute only that
+            out = np.zeros(self.explored.shape, bool)
+            box = self.explored_bbox()
+            out[box] = self.obstacle_mask(box)
+            return out
+        return (self.obstacle_counts[window] >= self.config.obstacle_threshold) | self.collisions[window]
 
     def wall_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the cells with obstacle points at least ``wall_min_m`` high, or of ``window``."""

@@ -12,6 +12,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from voronav.mapping.config import category_lookup
+from voronav.sim.env import EVERY_PIXEL
 
 
 class Detector(Protocol):
@@ -27,4 +28,13 @@ class GroundTruthDetector:
         self._lut = category_lookup(label_names, categories)
 
     def labels(self, observation: dict) -> np.ndarray:
-        return self._lut[observation["semantic"]]
+        semantic = observation["semantic"]
+        grids = getattr(observation, "cast_grids", None)  # an env observation cast at some pixels only
+        if grids is not None and len(grids) == 1 and EVERY_PIXEL not in grids:
+            # the other pixels hold 0 (nothing hit): look up only the cast ones
+            (grid,) = grids
+            cast = np.s_[grid.offset :: grid.stride, grid.offset :: grid.stride]
+            out = np.full(semantic.shape, self._lut[0], dtype=self._lut.dtype)
+            out[cast] = self._lut.take(semantic[cast])
+            return out
+        return self._lut.take(semantic)  # as lut[semantic], twice as fast

@@ -13,7 +13,7 @@ from voronav.geometry.masks import disk_mask, point_mask
 from voronav.geometry.pose import wrap_angle
 from voronav.graph.config import RVGConfig
 from voronav.graph.objects_along_path import objects_along_path
-from voronav.graph.rvg import RVG, ExploratoryPath, extract_rvg
+from voronav.graph.rvg import RVG, ExploratoryPath, GraphCache, extract_rvg
 from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
@@ -223,13 +223,14 @@ class VoronoiSelector:
         self.plus = plus  # voronav-plus: the unexplored gain in L (None: the paper's W)
         self.fallback = FrontierSelector(config)
         self._cached: tuple[object, int, RVG] | None = None  # (map, step, RVG): one extraction per step
+        self._graphs = GraphCache()  # the reduced graph, rebuilt only when the cleaned free space changed
 
     def rvg(self, ctx: SelectionContext) -> RVG:
         """The RVG of the agent's map at this step (extracted once per step)."""
         if self._cached is not None and self._cached[0] is ctx.map and self._cached[1] == ctx.step:
             return self._cached[2]
         m = ctx.map
-        graph = extract_rvg(m.explored_mask(), m.obstacle_mask(), ctx.agent_rc, self.rvg_config)
+        graph = extract_rvg(m.explored_mask(), m.obstacle_mask(), ctx.agent_rc, self.rvg_config, self._graphs)
         self._cached = (ctx.map, ctx.step, graph)
         return graph
 
