@@ -8,6 +8,7 @@ centre cell's centre.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -18,12 +19,16 @@ EIGHT = np.ones((3, 3), dtype=bool)  # 8-connectivity structure for scipy.ndimag
 Box = tuple[int, int, int, int]  # (r0, r1, c0, c1), half-open, cells
 
 
+@functools.lru_cache(maxsize=64)  # a few radii, asked for every step (footprints, inflation)
 def disk_offsets(radius_cells: float) -> np.ndarray:
-    """(n, 2) int (drow, dcol) offsets of the cells whose centres lie within ``radius_cells``."""
+    """(n, 2) int (drow, dcol) offsets of the cells whose centres lie within ``radius_cells``
+    (read-only: shared between callers)."""
     r = int(math.floor(radius_cells))
     dr, dc = np.mgrid[-r : r + 1, -r : r + 1]
     inside = dr**2 + dc**2 <= radius_cells**2
-    return np.stack([dr[inside], dc[inside]], axis=1)
+    out = np.stack([dr[inside], dc[inside]], axis=1)
+    out.flags.writeable = False
+    return out
 
 
 def disk_cells(cell: tuple[int, int], radius_cells: float, box: Box) -> tuple[np.ndarray, np.ndarray]:
