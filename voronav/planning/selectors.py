@@ -17,7 +17,7 @@ from voronav.graph.rvg import RVG, ExploratoryPath, GraphCache, extract_rvg
 from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
-from voronav.planning.plus import PlusConfig, blend_gain, unexplored_near
+from voronav.planning.plus import PlusConfig, blend_gain, blend_proximity, unexplored_near
 from voronav.planning.scoring import (
     NeighborContext,
     PathObjectInfo,
@@ -242,7 +242,8 @@ class VoronoiSelector:
         if rvg.agent_node is None or not neighbors or not rvg.exploratory_paths:
             return self._fallback(ctx, "no usable RVG neighbors" if rvg.exploratory_paths else "no exploratory path")
         agent = rvg.node(rvg.agent_node)
-        if ctx.first_decision and self._distance_m(ctx, agent.row, agent.col) > self.config.node_reach_m \
+        skip_line_14 = self.plus is not None and self.plus.decide_from_start
+        if ctx.first_decision and not skip_line_14 and self._distance_m(ctx, agent.row, agent.col) > self.config.node_reach_m \
                 and not ctx.failed[agent.row, agent.col]:
             # Algorithm 1 line 14: the episode's first subgoal is the nearest node; decide from there.
             return Subgoal(point_mask(ctx.map.grid.shape, (agent.row, agent.col)), "node", look_around_on_arrival=True,
@@ -320,6 +321,11 @@ class VoronoiSelector:
                                                                   for p in open_paths[n]], dtype=int).reshape(-1, 2),
                                     radius) for n in neighbors]
             semantic = blend_gain(semantic, np.array(gain), self.plus.gain_weight)
+        if self.plus is not None and self.plus.proximity:
+            # the true lengths, not the tie-break cost (0 for continuing the previous route)
+            lengths = [min((p.length_m for p in open_paths[n]), default=math.inf) for n in neighbors]
+            base = np.zeros(len(neighbors)) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
+            semantic = blend_proximity(base, np.array(lengths), self.plus.proximity_weight, self.plus.proximity_scale_m)
         return decide(alpha, beta, semantic, tie_break=cost), result
 
     # -- reviewing the current subgoal ------------------------------------------------------
