@@ -63,7 +63,7 @@ class PlusConfig:
     unexplored_gain: bool = True
     gain_weight: float = 0.5  # w in L' = (1 - w) L + w G
     gain_radius_m: float = 2.0  # unexplored area counted around each exploratory node
-    proximity: bool = True
+    proximity: bool = False  # tried, and off: -1.0 SPL on the large tier, -5.9 on 40 hard dev episodes (with decide_from_start)
     decide_from_start: bool = True
     proximity_weight: float = 0.5  # v in L'' = (1 - v) L' + v D
     proximity_scale_m: float = 5.0  # s: extra path that divides D by e (the 5 m depth range)
