@@ -9,7 +9,6 @@ from voronav.geometry.pose import Pose
 from voronav.planning.navigator import Subgoal
 from voronav.planning.plus import (
     blend_gain,
-    blend_proximity,
     lookaround_turns,
     sector_unexplored_m2,
     unexplored_near,
@@ -96,34 +95,6 @@ def test_straight_to_the_exploratory_node_and_switched_off():
         goal = agent.selector.choose(_context(agent, occ, (60, 30), step=1))
         assert goal.kind == "node" and goal.toward is not None
         assert (goal.cell == goal.toward) == direct  # the exploratory node itself, or the neighbor on the way
-
-
-def test_proximity_prefers_the_nearer_neighbor_unless_the_far_one_scores_much_better():
-    lengths = np.array([2.0, 7.0, np.inf])  # open exploratory paths of 2 m, 7 m, none
-    blended = blend_proximity(np.array([0.5, 0.6, 0.9]), lengths, 0.5, 5.0)
-    assert blended[0] > blended[1]  # a 5 m detour is not worth a 0.1 better score
-    assert np.isclose(blended[0] - 0.25, 0.5) and np.isclose(blended[1] - 0.3, 0.5 * np.exp(-1.0))
-    assert np.isclose(blended[2], 0.45)  # no open path: no proximity
-    assert blend_proximity(np.array([0.1, 0.95]), lengths[:2], 0.5, 5.0).argmax() == 1  # a much better score still wins
-    assert np.allclose(blend_proximity(np.array([0.5, 0.6]), lengths[:2], 0.0, 5.0), [0.5, 0.6])  # off: L' alone
-    assert blend_proximity(np.zeros(2), np.full(2, np.inf), 0.5, 5.0).tolist() == [0.0, 0.0]
-
-
-def test_proximity_decides_between_neighbors_equal_on_exploration_and_efficiency():
-    from tests.planning.test_navigation_fixes import _context
-    from voronav.graph.synthetic import paint_map
-
-    # A corridor open to unexplored space at both ends; the agent at a side passage 2 m from
-    # the left end's small unexplored pocket and 8 m from the right end's large one.
-    occ = paint_map((100, 300), [(20, 10, 40, 290), (40, 60, 90, 80)], unexplored=[(15, 0, 45, 25), (0, 240, 80, 300)])
-    toward = {}
-    for on in (True, False):
-        agent = navigator("voronav-plus", [f"agent.plus.proximity={str(on).lower()}",
-                                           "agent.rvg.min_unexplored_m2=0.5", "agent.rvg.min_frontier_m=0.2"])
-        goal = agent.selector.choose(_context(agent, occ, (30, 70), step=1))
-        assert goal.log["P"][:2] == [2.0, 2.0] and goal.log["C"][:2] == [1.0, 1.0]  # L decides
-        toward[on] = goal.toward
-    assert toward[True][1] < 70 < toward[False][1]  # near pocket with proximity; the larger gain without
 
 
 def test_decide_from_start_skips_the_trip_to_the_nearest_node_and_switched_off():

@@ -23,14 +23,6 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
   L' = (1 - w) L + w G, G in [0, 1] the unexplored area within ``gain_radius_m`` of the
   exploratory nodes a neighbor leads to, over the largest such area among the neighbors.
   L' stays in [0, 1], so the hierarchy (exploration, then efficiency, then L') is unchanged.
-- **Proximity** (``proximity``): L'' = (1 - v) L' + v D, D = exp(-(d - d_min) / s) with d a
-  neighbor's shortest open exploratory path and d_min the shortest over the neighbors. In
-  W = P + C + L' the path length only broke exact ties, and L' is continuous, so among
-  neighbors equal on P and C the agent chose by semantics and gain alone, however far
-  away: on the large houses it crossed the house for a slightly better score and came back
-  for what it had passed (generated-large-0-11:1, -0-3:1). SPL charges every metre, so a
-  detour of ``proximity_scale_m`` must buy that much more L'. D stays in [0, 1], so the
-  hierarchy is unchanged.
 - **Decide from the start** (``decide_from_start``): the episode's first decision is an
   ordinary one (neighbors of the agent node, reached directly), not Algorithm 1 line 14's
   trip to the nearest node first. The nearest node is the nearest *visible* one and often
@@ -63,18 +55,14 @@ class PlusConfig:
     unexplored_gain: bool = True
     gain_weight: float = 0.5  # w in L' = (1 - w) L + w G
     gain_radius_m: float = 2.0  # unexplored area counted around each exploratory node
-    proximity: bool = False  # tried, and off: -1.0 SPL on the large tier, -5.9 on 40 hard dev episodes (with decide_from_start)
-    decide_from_start: bool = True
-    proximity_weight: float = 0.5  # v in L'' = (1 - v) L' + v D
-    proximity_scale_m: float = 5.0  # s: extra path that divides D by e (the 5 m depth range)
+    decide_from_start: bool = True  # no trip to the nearest node first (Algorithm 1 line 14)
 
     def __post_init__(self) -> None:
-        for name in ("sector_radius_m", "sector_min_unexplored_m2", "gain_radius_m", "proximity_scale_m"):
+        for name in ("sector_radius_m", "sector_min_unexplored_m2", "gain_radius_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PlusConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("gain_weight", "proximity_weight"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ValueError(f"PlusConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if not 0 <= self.gain_weight <= 1:
+            raise ValueError(f"PlusConfig.gain_weight must be in [0, 1], got {self.gain_weight!r}")
 
 
 def sector_unexplored_m2(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[float, float], yaw: float,
@@ -135,15 +123,3 @@ def blend_gain(semantic: np.ndarray | None, gain_cells: np.ndarray, weight: floa
     g = gain / gain.max() if gain.size and gain.max() > 0 else np.zeros_like(gain)
     base = np.zeros_like(g) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
     return (1.0 - weight) * base + weight * g
-
-
-def blend_proximity(semantic: np.ndarray, lengths_m: np.ndarray, weight: float, scale_m: float) -> np.ndarray:
-    """L'' = (1 - v) L' + v D, D = exp(-(d - min d) / s): 1 for the neighbor with the shortest
-    open exploratory path, less the longer the detour, 0 for neighbors without one
-    (``lengths_m`` inf). ``semantic``, ``lengths_m``: (n,); metres."""
-    lengths = np.asarray(lengths_m, dtype=float)
-    finite = np.isfinite(lengths)
-    d = np.zeros_like(lengths)
-    if finite.any():
-        d[finite] = np.exp(-(lengths[finite] - lengths[finite].min()) / scale_m)
-    return (1.0 - weight) * np.asarray(semantic, dtype=float) + weight * d

@@ -17,7 +17,7 @@ from voronav.graph.rvg import RVG, ExploratoryPath, GraphCache, extract_rvg
 from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
-from voronav.planning.plus import PlusConfig, blend_gain, blend_proximity, unexplored_near
+from voronav.planning.plus import PlusConfig, blend_gain, unexplored_near
 from voronav.planning.scoring import (
     NeighborContext,
     PathObjectInfo,
@@ -321,11 +321,6 @@ class VoronoiSelector:
                                                                   for p in open_paths[n]], dtype=int).reshape(-1, 2),
                                     radius) for n in neighbors]
             semantic = blend_gain(semantic, np.array(gain), self.plus.gain_weight)
-        if self.plus is not None and self.plus.proximity:
-            # the true lengths, not the tie-break cost (0 for continuing the previous route)
-            lengths = [min((p.length_m for p in open_paths[n]), default=math.inf) for n in neighbors]
-            base = np.zeros(len(neighbors)) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
-            semantic = blend_proximity(base, np.array(lengths), self.plus.proximity_weight, self.plus.proximity_scale_m)
         return decide(alpha, beta, semantic, tie_break=cost), result
 
     # -- reviewing the current subgoal ------------------------------------------------------
