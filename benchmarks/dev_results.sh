@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce docs/results.md: every agent on one episode per dev house (109 episodes), ground-truth
 # semantics, offline MiniLM scorer, seed 0, hard and easy episodes; voronav-plus and its
-# ablations; then every agent on the `large` benchmark tier; then the tables. Usage:
+# ablations; then the `large` benchmark tier and held-out large houses (seed 7); then the tables. Usage:
 #   bash benchmarks/dev_results.sh [DEV_SPLIT] [OUT_DIR]
 # Frames are rendered at 160x120 and mapped at full resolution (map downscale 1): the map keeps
 # one pixel per 4x4 block of a 640x480 frame by default, so this is the same mapping input at a
@@ -17,15 +17,23 @@ for agent in "${AGENTS[@]}"; do
   voronav eval "${COMMON[@]}" --agent "$agent" --set episodes.min_geodesic_m=4.0 --out "$OUT/hard_$agent.jsonl"
   voronav eval "${COMMON[@]}" --agent "$agent" --out "$OUT/easy_$agent.jsonl"
 done
-# voronav-plus with one addition switched off at a time
-voronav eval "${COMMON[@]}" --agent voronav-plus --set episodes.min_geodesic_m=4.0 \
-  --set agent.plus.sector_lookaround=false --out "$OUT/hard_plus-no-sector.jsonl"
-voronav eval "${COMMON[@]}" --agent voronav-plus --set episodes.min_geodesic_m=4.0 \
-  --set agent.plus.unexplored_gain=false --out "$OUT/hard_plus-no-gain.jsonl"
+# voronav-plus with one addition switched off at a time, on the hard dev episodes and the large tier
+ABLATIONS=(no-sector:agent.plus.sector_lookaround=false no-gain:agent.plus.unexplored_gain=false
+           nearest-node-first:agent.plus.decide_from_start=false)
+for ablation in "${ABLATIONS[@]}"; do
+  name=${ablation%%:*} setting=${ablation#*:}
+  voronav eval "${COMMON[@]}" --agent voronav-plus --set episodes.min_geodesic_m=4.0 --set "$setting" \
+    --out "$OUT/hard_plus-$name.jsonl"
+  voronav eval --benchmark large --workers 2 --seed 0 --quiet "${FRAMES[@]}" --agent voronav-plus --set "$setting" \
+    --out "$OUT/large_plus-$name.jsonl"
+done
 for agent in random frontier voronoi voronav voronav-plus; do
   voronav eval --benchmark large --workers 2 --seed 0 --quiet "${FRAMES[@]}" --agent "$agent" \
     --out "$OUT/large_$agent.jsonl"
+  # held out: large houses of a seed no setting was chosen on, episodes as the large tier's
+  voronav eval --houses generated-large:16:7 --per-house 2 --set episodes.min_geodesic_m=4.0 --workers 2 --seed 0 \
+    --quiet "${FRAMES[@]}" --agent "$agent" --out "$OUT/heldout_$agent.jsonl"
 done
-for tier in hard easy large; do
+for tier in hard easy large heldout; do
   voronav report "$OUT"/${tier}_*.jsonl --csv "$OUT/$tier.csv" > "$OUT/$tier.md"
 done
