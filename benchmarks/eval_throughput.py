@@ -1,21 +1,30 @@
 """Episodes per minute of ``voronav eval`` on the default benchmark, with 1 and 2 workers.
 
-    python benchmarks/eval_throughput.py                          # default agent, generated:10:0, 2 per house
-    python benchmarks/eval_throughput.py --agent random --limit 6 --set env.max_steps=100 --json
+    python benchmarks/eval_throughput.py                          # what a bare `voronav eval` runs
+    python benchmarks/eval_throughput.py --benchmark small --agent random --limit 6 --json
 
-Each worker count runs the same episodes into a fresh results file; the time includes
-starting the workers and building each house's env (what a user waits for), not loading
-the houses and sampling the episodes. The worker counts take turns ``--repeats`` times, so
-that a load from elsewhere on a shared machine spreads over all of them; the medians are
-reported, with the CPU seconds each run used (this process and its workers) and the load
-average before and after. Also checks that all runs gave the same results (ignoring
-wall_time_s).
+By default it runs what a bare ``voronav eval`` runs: the default benchmark tier
+(``voronav.eval.benchmarks.DEFAULT_BENCHMARK``, ``large``: 32 episodes in
+``generated-large:16:0`` with its settings) with the default agent (``voronav``), under the
+same run id; ``--benchmark`` names another tier. Each worker count runs the same episodes
+into a fresh results file, each run in a fresh process; the time includes starting that
+process (importing voronav), the workers' start-up (importing, loading the model, numba's
+compilation) and building each house's env (what a user waits for), not loading the houses
+and sampling the episodes. The worker
+counts take turns ``--repeats`` times, so that a load from elsewhere on a shared machine
+spreads over all of them; the medians are reported, with each run's wall seconds, the CPU
+seconds it used (its process and the workers), the seconds its episodes took by their own
+clocks (``wall_time_s`` summed: the rest of a run is start-up, env building and idle
+workers), and the load average before and after. Also checks that all runs gave the same
+results (ignoring wall_time_s).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import multiprocessing
 import os
 import platform
 import resource
@@ -27,38 +36,54 @@ from pathlib import Path
 
 
 def main(argv: list[str] | None = None) -> int:
+    from voronav.eval.benchmarks import BENCHMARKS, DEFAULT_BENCHMARK, get_benchmark
     from voronav.eval.results import read_results, result_key
-    from voronav.eval.runner import DEFAULT_HOUSES, DEFAULT_PER_HOUSE, EpisodeRunner, default_agent, evaluate, load_benchmark
+    from voronav.eval.runner import EpisodeRunner, default_agent, episode_set_digest, load_benchmark
     from voronav.settings import load_settings
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agent", default=None, help="agent name or MODULE:ATTR (default: the CLI's default agent)")
-    parser.add_argument("--houses", default=DEFAULT_HOUSES)
-    parser.add_argument("--per-house", type=int, default=DEFAULT_PER_HOUSE)
+    parser.add_argument("--benchmark", default=DEFAULT_BENCHMARK.name, choices=list(BENCHMARKS),
+                        help=f"benchmark tier (default: {DEFAULT_BENCHMARK.name}, what a bare `voronav eval` runs)")
     parser.add_argument("--limit", type=int, default=None, help="only the first N episodes")
     parser.add_argument("--workers", default="1,2", help="comma-separated worker counts")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="turns of all worker counts; medians are reported")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="settings override (repeatable)")
+    parser.add_argument("--keep", default=None, metavar="DIR",
+                        help="write the results files w<WORKERS>-<TURN>.jsonl there (default: a temporary folder)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
 
-    settings = load_settings(None, args.set)
+    bench = get_benchmark(args.benchmark)
+    # As `voronav eval` builds its run: the tier's settings under --set, the run id over the whole set.
+    settings = load_settings(None, [*bench.overrides, *args.set])
     agent = args.agent or default_agent()
-    houses, episodes = load_benchmark(settings, args.houses, per_house=args.per_house, limit=args.limit)
+    houses, episodes = load_benchmark(settings, bench.houses, per_house=bench.per_house,
+                                      episode_seed=bench.episode_seed)
+    runner = EpisodeRunner(agent, settings, args.seed, benchmark=bench.id, episode_set=episode_set_digest(episodes))
+    episodes = episodes[: args.limit]
     counts = [int(w) for w in args.workers.split(",")]
     load_before = os.getloadavg()
-    timed, results = {w: [] for w in counts}, []
-    with tempfile.TemporaryDirectory() as tmp:
+    timed, results, episode_s = {w: [] for w in counts}, [], {w: [] for w in counts}
+    spawn = multiprocessing.get_context("spawn")
+    with contextlib.ExitStack() as stack:
+        folder = Path(args.keep) if args.keep else Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        folder.mkdir(parents=True, exist_ok=True)
         for turn in range(args.repeats):
             for workers in counts:
-                out = Path(tmp) / f"w{workers}-{turn}.jsonl"
+                out = folder / f"w{workers}-{turn}.jsonl"
+                out.unlink(missing_ok=True)
                 cpu = _cpu_seconds()
                 started = time.perf_counter()
-                summary = evaluate(EpisodeRunner(agent, settings, args.seed), houses, episodes, out, workers=workers,
-                                   progress=False)
+                run = spawn.Process(target=_evaluate, args=(runner, houses, episodes, out, workers))
+                run.start()
+                run.join()
                 timed[workers].append((time.perf_counter() - started, _cpu_seconds() - cpu))
+                if run.exitcode != 0:
+                    raise SystemExit(f"the evaluation with {workers} worker(s) failed (exit code {run.exitcode})")
                 records = read_results(out)
+                episode_s[workers].append(sum(r["wall_time_s"] for r in records))
                 results.append(sorted(({k: v for k, v in r.items() if k != "wall_time_s"} for r in records),
                                       key=result_key))
     runs = []
@@ -70,11 +95,15 @@ def main(argv: list[str] | None = None) -> int:
             "episodes_per_min": round(60.0 * len(results[0]) / wall, 2), "steps_per_s": round(steps / wall, 1),
             "speedup": round(statistics.median(t for t, _ in timed[counts[0]]) / wall, 2),
             "walls_s": [round(t, 2) for t, _ in timed[workers]], "cpu_s": [round(c, 1) for _, c in timed[workers]],
-            "mean_steps": round(steps / max(len(results[0]), 1), 1), "errors": summary.errors,
-            "success": round(summary.success, 4), "spl": round(summary.spl, 4),
+            "episode_s": [round(t, 1) for t in episode_s[workers]],
+            "mean_steps": round(steps / max(len(results[0]), 1), 1),
+            "errors": sum(1 for r in results[0] if r["error"]),
+            "success": round(statistics.mean(r["success"] for r in results[0]), 4),
+            "spl": round(statistics.mean(r["spl"] for r in results[0]), 4),
         })
     report = {
-        "agent": agent, "houses": args.houses, "per_house": args.per_house, "limit": args.limit,
+        "agent": agent, "benchmark": bench.id, "houses": bench.houses, "per_house": bench.per_house,
+        "limit": args.limit,
         "settings_overrides": args.set, "repeats": args.repeats, "runs": runs,
         "identical_results": all(r == results[0] for r in results),
         "load_average": {"before": [round(v, 2) for v in load_before], "after": [round(v, 2) for v in os.getloadavg()]},
@@ -84,18 +113,30 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(report))
     else:
-        print(f"agent {agent} on {args.houses} ({len(episodes)} episodes), {report['machine']['cpus']} CPUs")
+        print(f"agent {agent} on benchmark {bench.id}, {bench.houses} ({len(episodes)} episodes), "
+              f"{report['machine']['cpus']} CPUs")
         for r in runs:
             print(f"  {r['workers']} worker(s): {r['episodes_per_min']:7.2f} episodes/min (x{r['speedup']}), "
                   f"{r['steps_per_s']:7.1f} steps/s, {r['mean_steps']} steps/episode, median {r['wall_s']} s of "
-                  f"{r['walls_s']}, CPU s {r['cpu_s']}, Success {100 * r['success']:.1f}")
+                  f"{r['walls_s']}, CPU s {r['cpu_s']}, episodes' own s {r['episode_s']}, "
+                  f"Success {100 * r['success']:.1f}")
         print(f"  identical results across runs: {report['identical_results']}; load average before "
               f"{report['load_average']['before']}, after {report['load_average']['after']}")
     return 0
 
 
+def _evaluate(runner, houses, episodes, out: Path, workers: int) -> None:
+    """One evaluation in a process of its own (spawned, so it starts as bare as a `voronav eval`
+    does): in one process, a worker that ran before would already hold the loaded model and
+    numba's compiled code, and the one-worker runs after the first would skip that start-up."""
+    from voronav.eval.runner import evaluate
+
+    evaluate(runner, houses, episodes, out, workers=workers, progress=False)
+
+
 def _cpu_seconds() -> float:
-    """User + system CPU seconds of this process and of its finished child processes (the workers)."""
+    """User + system CPU seconds of this process and of its finished child processes (each
+    evaluation's process and its workers)."""
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 

@@ -5,8 +5,9 @@ Each backend takes a picklable ``runner`` (:class:`voronav.eval.runner.EpisodeRu
 offers ``make_agent()`` and ``run_house(house, episodes, agent)``, which yields one result
 dict per episode) and a list of (house, episodes) chunks, and returns an iterator over the
 results in completion order. A worker builds one agent and, per chunk, one env, so a
-house's scene mesh and navigable grid are built once per worker. Closing the iterator (or
-an interrupt while waiting on it) stops the workers; results already yielded are kept.
+house's scene mesh and navigable grid are built once per chunk (worker processes take one
+episode at a time, :func:`run_processes`). Closing the iterator (or an interrupt while
+waiting on it) stops the workers; results already yielded are kept.
 
 Ray is an optional dependency (``pip install 'voronav[ray]'``), imported only by
 :func:`run_ray`. The Ray workers must be able to import voronav (and any agent factory
@@ -83,12 +84,23 @@ def _threads_per_worker(workers: int) -> Iterator[None]:
             del os.environ[name]
 
 
+def _episode_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
+    """One chunk per episode, in the given order (a house's episodes stay next to each other).
+    Whole houses as chunks let one long house run alone at the end while the other workers
+    wait: on the small benchmark one house held 19.6 s of its 45 s of episodes. Each episode
+    then builds its house's env again, 0.05 s (CPU) per house of the large benchmark, while
+    the idle tail shrinks to the last episode (docs/performance.md, "Parallel evaluation")."""
+    return [(house, [episode]) for house, episodes in chunks for episode in episodes]
+
+
 def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method: str = "spawn") -> Iterator[dict]:
     """Results of all chunks from ``workers`` processes (``start_method`` "spawn" or
-    "forkserver": no fork, so no native library state is copied into the workers).
+    "forkserver": no fork, so no native library state is copied into the workers), each
+    episode a task of its own, taken by whichever worker is free.
     Raises WorkerError when the agent cannot be built or the workers die with episodes left."""
     if not chunks:
         return
+    chunks = _episode_chunks(chunks)
     ctx = multiprocessing.get_context(start_method)
     tasks, results = ctx.Queue(), ctx.Queue()
     for chunk in chunks:
