@@ -106,3 +106,30 @@ def test_decide_from_start_skips_the_trip_to_the_nearest_node_and_switched_off()
     for on, reason in ((True, "W = P + C + L"), (False, "nearest node")):
         agent = navigator("voronav-plus", [f"agent.plus.decide_from_start={str(on).lower()}"])
         assert agent.selector.choose(_context(agent, occ, (48, 60), first=True)).reason == reason
+
+
+def test_continuation_outranks_the_gain_between_neighbors_equal_on_exploration_and_efficiency():
+    import dataclasses
+
+    from tests.planning.test_navigation_fixes import _context
+    from voronav.graph.synthetic import paint_map
+    from voronav.planning.plus import blend_continuation
+
+    assert blend_continuation(np.array([0.9, 0.2]), np.array([False, True]), 0.5).argmax() == 1
+    assert np.allclose(blend_continuation(None, np.array([True, False]), 0.5), [0.5, 0.0])
+    # A corridor open to unexplored space at both ends; the agent at a side passage 2 m from
+    # the left end's small unexplored pocket and 8 m from the right end's large one.
+    occ = paint_map((100, 300), [(20, 10, 40, 290), (40, 60, 90, 80)], unexplored=[(15, 0, 45, 25), (0, 240, 80, 300)])
+    small = ["agent.rvg.min_unexplored_m2=0.5", "agent.rvg.min_frontier_m=0.2"]
+    agent = navigator("voronav-plus", small)
+    ctx = _context(agent, occ, (30, 70), step=1)
+    assert agent.selector.choose(ctx).toward[1] > 70  # no route under way: the larger gain
+    left = next((n.row, n.col) for n in agent.selector.rvg(ctx).nodes if n.exploratory and n.col < 70)
+    toward = {}
+    for on in (True, False):
+        agent = navigator("voronav-plus", [*small, f"agent.plus.continue_exploration={str(on).lower()}"])
+        previous = Subgoal(np.zeros((1, 1), bool), "node", toward=left)
+        goal = agent.selector.choose(dataclasses.replace(_context(agent, occ, (30, 70), step=1), previous=previous))
+        assert goal.log["P"][:2] == [2.0, 2.0] and goal.log["C"][:2] == [1.0, 1.0]  # L decides
+        toward[on] = goal.toward
+    assert toward[True][1] < 70 < toward[False][1]  # the route under way, or the larger gain without

@@ -30,6 +30,14 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
   moved the agent 1.0 m on average and up to 3.0 m (generated-large-0-0:1, -0-12:1,
   -0-7:1), usually away from where the next decision then sent it, so the metres were paid
   twice.
+- **Continue the exploration** (``continue_exploration``): L'' = (1 - u) L' + u K, K = 1 for
+  the neighbors whose open exploratory paths go on toward the exploratory node the previous
+  decision headed for, else 0. VoroNav keeps such a route only on exact ties of L (the
+  paper's "inclined to continue its ongoing exploration", 3.3); L' is continuous and
+  changes with every step's map, so in a hallway of visited nodes (P and C equal) the agent
+  turned back and forth between the two ends (generated-large-0-11:1: 42 decisions, the
+  hallway walked end to end four times, the target never found). With u = 0.5 a started
+  route is kept until its exploratory node is reached or leaves the graph.
 
 Cells and metres as in the map; yaw in radians (0 = +row, growing towards +col).
 """
@@ -56,13 +64,16 @@ class PlusConfig:
     gain_weight: float = 0.5  # w in L' = (1 - w) L + w G
     gain_radius_m: float = 2.0  # unexplored area counted around each exploratory node
     decide_from_start: bool = True  # no trip to the nearest node first (Algorithm 1 line 14)
+    continue_exploration: bool = True
+    continuation_weight: float = 0.5  # u in L'' = (1 - u) L' + u K
 
     def __post_init__(self) -> None:
         for name in ("sector_radius_m", "sector_min_unexplored_m2", "gain_radius_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PlusConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        if not 0 <= self.gain_weight <= 1:
-            raise ValueError(f"PlusConfig.gain_weight must be in [0, 1], got {self.gain_weight!r}")
+        for name in ("gain_weight", "continuation_weight"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"PlusConfig.{name} must be in [0, 1], got {getattr(self, name)!r}")
 
 
 def sector_unexplored_m2(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[float, float], yaw: float,
@@ -123,3 +134,11 @@ def blend_gain(semantic: np.ndarray | None, gain_cells: np.ndarray, weight: floa
     g = gain / gain.max() if gain.size and gain.max() > 0 else np.zeros_like(gain)
     base = np.zeros_like(g) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
     return (1.0 - weight) * base + weight * g
+
+
+def blend_continuation(semantic: np.ndarray | None, continues: np.ndarray, weight: float) -> np.ndarray:
+    """L'' = (1 - u) L' + u K, K (n,) = 1 where a neighbor continues the previous route. ``semantic``
+    (n,) in [0, 1] or None (all 0); stays in [0, 1], so the hierarchy is unchanged."""
+    k = np.asarray(continues, dtype=float)
+    base = np.zeros_like(k) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
+    return (1.0 - weight) * base + weight * k

@@ -17,7 +17,7 @@ from voronav.graph.rvg import RVG, ExploratoryPath, GraphCache, extract_rvg
 from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
-from voronav.planning.plus import PlusConfig, blend_gain, unexplored_near
+from voronav.planning.plus import PlusConfig, blend_continuation, blend_gain, unexplored_near
 from voronav.planning.scoring import (
     NeighborContext,
     PathObjectInfo,
@@ -321,6 +321,8 @@ class VoronoiSelector:
                                                                   for p in open_paths[n]], dtype=int).reshape(-1, 2),
                                     radius) for n in neighbors]
             semantic = blend_gain(semantic, np.array(gain), self.plus.gain_weight)
+        if self.plus is not None and self.plus.continue_exploration:
+            semantic = blend_continuation(semantic, cost == 0.0, self.plus.continuation_weight)
         return decide(alpha, beta, semantic, tie_break=cost), result
 
     # -- reviewing the current subgoal ------------------------------------------------------
