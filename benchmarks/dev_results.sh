@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduce docs/results.md: every agent on one episode per dev house (109 episodes), ground-truth
 # semantics, offline MiniLM scorer, seed 0, hard and easy episodes; voronav-plus and its
-# ablations; then the `large` benchmark tier and held-out large houses (seed 7); then the tables. Usage:
+# ablations; then the `large` benchmark tier and held-out large houses (seed 10); then the tables. Usage:
 #   bash benchmarks/dev_results.sh [DEV_SPLIT] [OUT_DIR]
 # Frames are rendered at 160x120 and mapped at full resolution (map downscale 1): the map keeps
 # one pixel per 4x4 block of a 640x480 frame by default, so this is the same mapping input at a
@@ -31,7 +31,7 @@ for agent in random frontier voronoi voronav voronav-plus; do
   voronav eval --benchmark large --workers 2 --seed 0 --quiet "${FRAMES[@]}" --agent "$agent" \
     --out "$OUT/large_$agent.jsonl"
   # held out: large houses of a seed no setting was chosen on, episodes as the large tier's
-  voronav eval --houses generated-large:16:7 --per-house 2 --set episodes.min_geodesic_m=4.0 --workers 2 --seed 0 \
+  voronav eval --houses generated-large:16:10 --per-house 2 --set episodes.min_geodesic_m=4.0 --workers 2 --seed 0 \
     --quiet "${FRAMES[@]}" --agent "$agent" --out "$OUT/heldout_$agent.jsonl"
 done
 for tier in hard easy large heldout; do
