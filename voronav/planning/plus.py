@@ -131,14 +131,16 @@ def blend_gain(semantic: np.ndarray | None, gain_cells: np.ndarray, weight: floa
     """L' = (1 - w) L + w G with G = gain / max gain (0 when no neighbor has any); L = 0 when
     ``semantic`` is None. All (n,)."""
     gain = np.asarray(gain_cells, dtype=float)
-    g = gain / gain.max() if gain.size and gain.max() > 0 else np.zeros_like(gain)
-    base = np.zeros_like(g) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
-    return (1.0 - weight) * base + weight * g
+    return _blend(semantic, gain / gain.max() if gain.size and gain.max() > 0 else np.zeros_like(gain), weight)
 
 
 def blend_continuation(semantic: np.ndarray | None, continues: np.ndarray, weight: float) -> np.ndarray:
     """L'' = (1 - u) L' + u K, K (n,) = 1 where a neighbor continues the previous route. ``semantic``
     (n,) in [0, 1] or None (all 0); stays in [0, 1], so the hierarchy is unchanged."""
-    k = np.asarray(continues, dtype=float)
-    base = np.zeros_like(k) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
-    return (1.0 - weight) * base + weight * k
+    return _blend(semantic, np.asarray(continues, dtype=float), weight)
+
+
+def _blend(semantic: np.ndarray | None, term: np.ndarray, weight: float) -> np.ndarray:
+    """(1 - weight) L + weight ``term``, both (n,) in [0, 1]; L = 0 when ``semantic`` is None, NaN counts 0."""
+    base = np.zeros_like(term) if semantic is None else np.nan_to_num(np.asarray(semantic, dtype=float))
+    return (1.0 - weight) * base + weight * term

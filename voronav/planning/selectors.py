@@ -272,11 +272,13 @@ class VoronoiSelector:
         exploratory node the previous decision headed for (the paper's efficiency reasoning:
         the agent "is inclined to continue its ongoing exploration", 3.3). Without it, an agent
         re-deciding at a node on the way flips between two routes to the same unexplored area."""
+        return 0.0 if self._continues(ctx, rvg, path) else path.length_m
+
+    def _continues(self, ctx: SelectionContext, rvg: RVG, path: ExploratoryPath) -> bool:
+        """Whether ``path`` goes on toward the exploratory node the previous decision headed for."""
         before = ctx.previous.toward if ctx.previous is not None else None
         node = rvg.node(path.target)
-        if before is not None and self._distance_cells_m(ctx, (node.row, node.col), before) <= 2 * self.config.node_track_m:
-            return 0.0
-        return path.length_m
+        return before is not None and self._distance_cells_m(ctx, (node.row, node.col), before) <= 2 * self.config.node_track_m
 
     @staticmethod
     def _distance_cells_m(ctx: SelectionContext, a: tuple[int, int], b: tuple[int, int]) -> float:
@@ -322,7 +324,8 @@ class VoronoiSelector:
                                     radius) for n in neighbors]
             semantic = blend_gain(semantic, np.array(gain), self.plus.gain_weight)
         if self.plus is not None and self.plus.continue_exploration:
-            semantic = blend_continuation(semantic, cost == 0.0, self.plus.continuation_weight)
+            continues = [any(self._continues(ctx, rvg, p) for p in open_paths[n]) for n in neighbors]
+            semantic = blend_continuation(semantic, np.array(continues), self.plus.continuation_weight)
         return decide(alpha, beta, semantic, tie_break=cost), result
 
     # -- reviewing the current subgoal ------------------------------------------------------
