@@ -5,8 +5,10 @@
 The house (voronav.graph.synthetic.house_map) has 5 cm cells in a 24 m (480 x 480) map;
 the explored part crops to about 212 x 212 cells. Reported: the whole ``extract_rvg`` at
 10 cm work cells (the default) and at 5 cm, its stages, and the skeleton-to-graph step
-side by side: skan.Skeleton (used), skan's pixel graph + PathGraph without the junction
-spanning tree, and sknw when it is importable (it is not a dependency). Target (issue):
+side by side: voronav's own (used: skan's graph computed with arrays), skan.Skeleton
+(the reference it reproduces), skan's pixel graph + PathGraph without the junction
+spanning tree, and sknw when it is importable (it is not a dependency). skan comes with
+``voronav[test]``. Target (issue):
 whole extraction <= 10 ms median.
 """
 
@@ -31,7 +33,7 @@ from voronav.graph.config import RVGConfig
 from voronav.graph.free_space import explored_crop, free_space
 from voronav.graph.reduce import reduce_graph
 from voronav.graph.roles import near_frontier
-from voronav.graph.skeleton_graph import add_path_edge, gvd_skeleton, skeleton_graph
+from voronav.graph.skeleton_graph import add_path_edge, gvd_skeleton, skan_skeleton_graph, skeleton_graph
 from voronav.graph.synthetic import house_map, masks
 from voronav.graph.work_grid import coarsen
 
@@ -77,7 +79,7 @@ def sknw_graph(skeleton: np.ndarray) -> nx.MultiGraph:
     return graph
 
 
-BUILDERS = {"skan.Skeleton": skeleton_graph, "skan PathGraph": skan_pathgraph_graph, "sknw": sknw_graph}
+BUILDERS = {"voronav": skeleton_graph, "skan.Skeleton": skan_skeleton_graph, "skan PathGraph": skan_pathgraph_graph, "sknw": sknw_graph}
 
 
 def stage_ms(config: RVGConfig, seed: int, repeats: int) -> dict[str, float]:

@@ -27,7 +27,7 @@ def median_rvg_ms(repeats: int = 30, *, config: RVGConfig = RVGConfig(), seed: i
     """Median milliseconds of ``extract_rvg`` (cleaning, skeleton, graph, reductions, roles,
     paths) on an occupancy map (H, W) int8 with the agent at ``agent_rc``; by default the
     synthetic 10 x 10 m four-room house of ``house_map(seed=seed, cell_m=config.cell_m)``
-    in a 24 m map. The warm-up call also absorbs numba's first-call compilation in skan."""
+    in a 24 m map, after one warm-up call."""
     if occupancy is None:
         occupancy, agent_rc = house_map(seed=seed, cell_m=config.cell_m)
     elif agent_rc is None:

@@ -4,7 +4,7 @@ Pipeline, all on the explored bounding box plus a margin (so cost follows the ex
 area, not the map size), obstacles grown by the robot radius (``agent_radius_m``), coarsened
 to work cells of about ``work_cell_m`` (``work_grid``), results mapped back to full-map cells
 at the end: free space cleaned (``free_space``) ->
-GVD skeleton -> raw graph (skan) -> reductions (``reduce``) -> node roles (``roles``) ->
+GVD skeleton -> raw graph (``skeleton_graph``, skan's graph) -> reductions (``reduce``) -> node roles (``roles``) ->
 exploratory paths (``paths``).
 
 Degenerate inputs give an empty RVG (no nodes, ``agent_node`` None) instead of an error:
