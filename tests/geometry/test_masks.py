@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from voronav.geometry.masks import disk_offsets, inflate
+from voronav.geometry.masks import InflatedMask, disk_offsets, inflate
 
 
 @pytest.mark.parametrize("radius", [0.5, 1.0, 1.5, 2.3, 0.18 / 0.05, 5.0, 7.9])
@@ -30,3 +30,26 @@ def test_inflate_edge_cases():
     strip = np.zeros((2, 30), bool)
     strip[0, 10] = True
     np.testing.assert_array_equal(inflate(strip, 4.0), ndimage.distance_transform_edt(~strip) <= 4.0)
+
+
+@pytest.mark.parametrize("radius", [0.0, 1.0, 3.6])
+def test_inflated_mask_follows_a_changing_mask_exactly(radius):
+    """Cells added and removed in patches anywhere (also at the borders), as a map's
+    obstacles change step by step: every step equals a whole inflate."""
+    rng = np.random.default_rng(int(radius * 10))
+    mask = np.zeros((60, 45), bool)
+    grown = InflatedMask(radius)
+    for step in range(60):
+        r, c = rng.integers(0, 60), rng.integers(0, 45)
+        h, w = rng.integers(1, 12, 2)
+        mask[r : r + h, c : c + w] = rng.random((min(h, 60 - r), min(w, 45 - c))) < (0.6 if step % 3 else 0.1)
+        out = grown.update(mask)
+        np.testing.assert_array_equal(out, inflate(mask, radius))
+        assert not out.flags.writeable
+        rows, cols = np.nonzero(mask)
+        if rows.size:  # the box holds every True cell
+            r0, r1, c0, c1 = grown.box
+            assert r0 <= rows.min() and rows.max() < r1 and c0 <= cols.min() and cols.max() < c1
+    np.testing.assert_array_equal(grown.update(mask), inflate(mask, radius))  # unchanged mask
+    other = np.ones((5, 5), bool)  # another shape starts over
+    np.testing.assert_array_equal(grown.update(other), inflate(other, radius))

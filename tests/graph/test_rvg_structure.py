@@ -137,3 +137,21 @@ def test_coarse_work_grid_keeps_the_topology():
     assert np.hypot(junction.row - 59.5, junction.col - 59.5) <= 4
     assert rvg.full_mask(rvg.skeleton).shape == fine.shape
     assert rvg.full_mask(rvg.free)[60, 60] and not rvg.full_mask(rvg.free)[0, 0]
+
+
+def test_graph_cache_inflation_is_the_crops_inflation():
+    """With obstacles inside the crop the cache returns the whole map's dilation cut to the
+    crop; with one outside (it would reach into the crop) it computes the crop's own."""
+    from voronav.geometry.masks import inflate
+    from voronav.graph.free_space import Crop
+    from voronav.graph.rvg import GraphCache
+
+    obstacle = np.zeros((40, 40), bool)
+    obstacle[10:12, 10:30] = True
+    crop = Crop(5, 5, 30, 30)
+    cache = GraphCache()
+    np.testing.assert_array_equal(cache.inflated(obstacle, crop, 3.0), inflate(obstacle[crop.slices], 3.0))
+    obstacle[36, 20] = True  # outside the crop, within 3 cells of it
+    got = cache.inflated(obstacle, crop, 3.0)
+    np.testing.assert_array_equal(got, inflate(obstacle[crop.slices], 3.0))
+    assert not got[-1].any()  # the outside obstacle does not reach in

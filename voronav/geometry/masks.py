@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
@@ -95,3 +96,57 @@ def inflate(mask: np.ndarray, radius_cells: float) -> np.ndarray:
         else:
             out[-dr:] |= run[: h + dr]
     return out
+
+
+def _changed_box(a: np.ndarray, b: np.ndarray) -> Box | None:
+    """Bounding box (r0, r1, c0, c1) of the cells where masks ``a`` and ``b`` (h, w) differ; None if nowhere."""
+    diff = a != b
+    rows = np.flatnonzero(diff.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(diff[rows[0] : rows[-1] + 1].any(axis=0))
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+
+
+def _union(a: Box | None, b: Box | None) -> Box | None:
+    if a is None or b is None:
+        return a or b
+    return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
+
+
+@dataclass
+class InflatedMask:
+    """:func:`inflate` of a mask that changes a little between calls (a map's obstacles,
+    step after step): the dilation is redone only around the cells that changed since the
+    last call, with the same cells as a whole :func:`inflate` (tests/geometry/test_masks.py).
+
+    ``mask`` and ``inflated``: the last mask (h, w) bool and its dilation by ``radius_cells``;
+    ``box``: a box (r0, r1, c0, c1) holding every True cell of ``mask`` (None: none)."""
+
+    radius_cells: float
+    mask: np.ndarray | None = field(default=None, repr=False)
+    inflated: np.ndarray | None = field(default=None, repr=False)
+    box: Box | None = None
+
+    def update(self, mask: np.ndarray) -> np.ndarray:
+        """The dilation (h, w) bool of ``mask`` (h, w) bool; read-only, valid until the next call."""
+        mask = np.asarray(mask, dtype=bool)
+        if self.mask is None or self.mask.shape != mask.shape:
+            self.mask, self.inflated = mask.copy(), inflate(mask, self.radius_cells)
+            self.box = _changed_box(mask, np.zeros_like(mask))
+        elif (changed := _changed_box(mask, self.mask)) is not None:
+            # Only cells within the radius of a changed cell can change, and their dilation
+            # reads the mask within the radius of them: two radii around the change.
+            h, w = mask.shape
+            r = int(math.floor(self.radius_cells)) if self.radius_cells > 0 else 0
+            r0, r1, c0, c1 = changed
+            inner = (max(r0 - r, 0), min(r1 + r, h), max(c0 - r, 0), min(c1 + r, w))
+            outer = (max(r0 - 2 * r, 0), min(r1 + 2 * r, h), max(c0 - 2 * r, 0), min(c1 + 2 * r, w))
+            grown = inflate(mask[outer[0] : outer[1], outer[2] : outer[3]], self.radius_cells)
+            self.inflated.flags.writeable = True
+            self.inflated[inner[0] : inner[1], inner[2] : inner[3]] = grown[
+                inner[0] - outer[0] : inner[1] - outer[0], inner[2] - outer[2] : inner[3] - outer[2]]
+            self.mask[r0:r1, c0:c1] = mask[r0:r1, c0:c1]
+            self.box = _union(self.box, changed)
+        self.inflated.flags.writeable = False
+        return self.inflated

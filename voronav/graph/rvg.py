@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 import networkx as nx
 import numpy as np
 
-from voronav.geometry.masks import inflate
+from voronav.geometry.masks import InflatedMask, inflate
 from voronav.graph.clearance import Surroundings
 from voronav.graph.config import RVGConfig
 from voronav.graph.free_space import Crop, explored_crop, free_space
@@ -210,12 +210,15 @@ def _reduced_graph(free: np.ndarray, frontier: np.ndarray, work: RVGConfig) -> t
 
 @dataclass
 class GraphCache:
-    """The reduced graph of the last extraction and what it was built from (work-grid free
-    space, frontier, crop origin, settings). Consecutive extractions often clean the map to
-    the same free space (the agent moved through space that was already mapped, or what it
-    saw changed nothing at the work grid's resolution): they reuse the graph and only
-    place the agent on it. The graph is never modified after it is built."""
+    """What consecutive extractions from one growing map share. The obstacles grown by the
+    agent radius, redone only where they changed (``obstacles``). The reduced graph of the
+    last extraction and what it was built from (work-grid free space, frontier, crop
+    origin, settings): consecutive extractions often clean the map to the same free space
+    (the agent moved through space that was already mapped, or what it saw changed nothing
+    at the work grid's resolution), so they reuse the graph and only place the agent on it.
+    The graph is never modified after it is built."""
 
+    obstacles: InflatedMask | None = None
     origin: tuple[int, int] | None = None
     free: np.ndarray | None = None
     frontier: np.ndarray | None = None
@@ -234,6 +237,19 @@ class GraphCache:
         self.skeleton, self.graph = _reduced_graph(free, frontier, work)
         self.origin, self.free, self.frontier, self.config = origin, free, frontier, work
         return self.skeleton, self.graph
+
+    def inflated(self, obstacle: np.ndarray, crop: Crop, radius_cells: float) -> np.ndarray:
+        """``inflate(obstacle[crop.slices], radius_cells)``: the crop of the whole map's
+        dilation, kept up to date step by step, when no obstacle lies outside the crop (none
+        can then reach into it); else computed on the crop."""
+        if self.obstacles is None or self.obstacles.radius_cells != radius_cells:
+            self.obstacles = InflatedMask(radius_cells)
+        whole = self.obstacles.update(obstacle)
+        box = self.obstacles.box
+        if box is None or (box[0] >= crop.row0 and box[1] <= crop.row0 + crop.rows
+                           and box[2] >= crop.col0 and box[3] <= crop.col0 + crop.cols):
+            return whole[crop.slices]
+        return inflate(obstacle[crop.slices], radius_cells)
 
 
 def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, int],
@@ -255,7 +271,8 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
     if crop is None:
         return _empty(shape, Crop(0, 0, 0, 0), config.cell_m, f)
     origin = crop.origin
-    ob = inflate(obstacle[crop.slices], config.cells(config.agent_radius_m))
+    radius = config.cells(config.agent_radius_m)
+    ob = inflate(obstacle[crop.slices], radius) if cache is None else cache.inflated(obstacle, crop, radius)
     ex, ob = coarsen(explored[crop.slices], ob, f)
     local_agent = ((agent_rc[0] - crop.row0) // f, (agent_rc[1] - crop.col0) // f)
     space = free_space(ex, ob, local_agent, work)
