@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from voronav.geometry.masks import InflatedMask, disk_offsets, inflate
+from voronav.geometry.masks import InflatedMask, dilate8, disk_offsets, inflate
 
 
 @pytest.mark.parametrize("radius", [0.5, 1.0, 1.5, 2.3, 0.18 / 0.05, 5.0, 7.9])
@@ -53,3 +53,10 @@ def test_inflated_mask_follows_a_changing_mask_exactly(radius):
     np.testing.assert_array_equal(grown.update(mask), inflate(mask, radius))  # unchanged mask
     other = np.ones((5, 5), bool)  # another shape starts over
     np.testing.assert_array_equal(grown.update(other), inflate(other, radius))
+
+
+def test_dilate8_is_binary_dilation_with_the_eight_neighbourhood():
+    rng = np.random.default_rng(3)
+    for shape in [(1, 1), (1, 7), (6, 1), (23, 31)]:
+        mask = rng.random(shape) < 0.2
+        np.testing.assert_array_equal(dilate8(mask), ndimage.binary_dilation(mask, structure=np.ones((3, 3), bool)))

@@ -47,6 +47,20 @@ def disk_mask(shape: tuple[int, int], cell: tuple[int, int], radius_cells: float
     return mask
 
 
+def dilate8(mask: np.ndarray) -> np.ndarray:
+    """(h, w) bool: ``mask`` grown by one cell into its 8-neighbourhood (what
+    ``ndimage.binary_dilation(mask, EIGHT)`` gives, nothing outside the array), by shifted
+    ORs: a tenth of binary_dilation's time on the RVG's work grids."""
+    mask = np.asarray(mask, dtype=bool)
+    rows = mask.copy()
+    rows[1:] |= mask[:-1]
+    rows[:-1] |= mask[1:]
+    out = rows.copy()
+    out[:, 1:] |= rows[:, :-1]
+    out[:, :-1] |= rows[:, 1:]
+    return out
+
+
 def point_mask(shape: tuple[int, int], cell: tuple[int, int]) -> np.ndarray:
     """(H, W) bool mask of one cell."""
     mask = np.zeros(shape, bool)

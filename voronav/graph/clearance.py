@@ -12,7 +12,7 @@ import numpy as np
 from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
 
-from voronav.geometry.masks import EIGHT
+from voronav.geometry.masks import dilate8
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
@@ -25,7 +25,7 @@ class Surroundings:
     @staticmethod
     def build(free: np.ndarray, frontier: np.ndarray) -> Surroundings:
         """From free space and frontier masks (h, w) bool."""
-        border = ndi.binary_dilation(free, structure=EIGHT) & ~free
+        border = dilate8(free) & ~free
         b, f = np.argwhere(border), np.argwhere(frontier)
         return Surroundings(cKDTree(b) if len(b) else None, cKDTree(f) if len(f) else None)
 

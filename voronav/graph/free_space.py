@@ -22,7 +22,7 @@ import numpy as np
 from scipy import ndimage as ndi
 from skimage.morphology import disk, remove_small_holes
 
-from voronav.geometry.masks import EIGHT
+from voronav.geometry.masks import EIGHT, dilate8
 from voronav.graph.config import RVGConfig
 
 
@@ -82,16 +82,17 @@ class FreeSpace:
     agent_rc: tuple[int, int] | None
 
 
-def _snap(candidates: np.ndarray, rc: tuple[int, int], radius_cells: float) -> tuple[int, int] | None:
-    """Nearest True cell of ``candidates`` (h, w) to ``rc`` within ``radius_cells``; ties go to
-    the first in raster order. ``rc`` may lie outside the array."""
-    h, w = candidates.shape
+def _snap(labels: np.ndarray, candidate: np.ndarray, rc: tuple[int, int], radius_cells: float) -> tuple[int, int] | None:
+    """Nearest cell to ``rc`` within ``radius_cells`` whose label in ``labels`` (h, w) int is a
+    ``candidate`` ((n_labels,) bool); ties go to the first in raster order. ``rc`` may lie
+    outside the array. Only the cells within reach are looked at."""
+    h, w = labels.shape
     r, c = rc
-    if 0 <= r < h and 0 <= c < w and candidates[r, c]:
+    if 0 <= r < h and 0 <= c < w and candidate[labels[r, c]]:
         return int(r), int(c)
     reach = int(np.ceil(radius_cells))
     r0, c0 = max(r - reach, 0), max(c - reach, 0)
-    window = candidates[r0 : max(r + reach + 1, 0), c0 : max(c + reach + 1, 0)]
+    window = candidate[labels[r0 : max(r + reach + 1, 0), c0 : max(c + reach + 1, 0)]]
     cells = np.argwhere(window)
     if cells.size == 0:
         return None
@@ -115,7 +116,7 @@ def _component_at(mask: np.ndarray, rc: tuple[int, int], radius_cells: float, mi
     labels, n = ndi.label(mask)
     if n == 0:
         return None, None
-    cell = _snap(_sizes(labels)[labels] >= max(min_cells, 1), rc, radius_cells)
+    cell = _snap(labels, _sizes(labels) >= max(min_cells, 1), rc, radius_cells)
     if cell is None:
         return None, None
     return labels == labels[cell], cell
@@ -151,7 +152,10 @@ def _large_parts(mask: np.ndarray, min_cells: int, border_is_large: bool = False
     if border_is_large:
         edge = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
         sizes[edge[edge > 0]] = min_cells
-    return sizes[labels] >= min_cells
+    large = sizes >= min_cells
+    if large[1:].all():  # the usual case: nothing to drop
+        return mask
+    return np.take(large, labels)
 
 
 def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray, config: RVGConfig) -> np.ndarray:
@@ -160,5 +164,5 @@ def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray, co
     not count), and in frontier fragments at least ``min_frontier_m`` long."""
     unexplored = _large_parts(~explored & ~obstacle & ~region, config.area_cells(config.min_unexplored_m2),
                               border_is_large=True)
-    frontier = ndi.binary_dilation(region, structure=EIGHT) & unexplored
+    frontier = dilate8(region) & unexplored
     return _large_parts(frontier, int(round(config.cells(config.min_frontier_m))))
