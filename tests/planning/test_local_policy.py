@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -368,3 +369,38 @@ def test_explored_window_inside_a_large_map_gives_the_same_step():
     assert with_window == without
     assert with_window.distance_m == pytest.approx(small.distance_m, rel=1e-6)
     assert with_window.waypoint == (small.waypoint[0] + 100, small.waypoint[1] + 150)
+
+
+def _without_cache(policy: LocalPolicy) -> LocalPolicy:
+    """A copy of ``policy`` that has forgotten its last FMM field (so it plans from scratch)."""
+    twin = copy.deepcopy(policy)
+    twin.state.fmm_key = twin.state.fmm_field = None
+    return twin
+
+
+def test_the_fmm_field_is_reused_only_while_its_inputs_are_the_same():
+    obs, start, goal = u_room()
+    free, goal = np.zeros_like(obs), np.array([goal])
+    policy = LocalPolicy(shape=obs.shape)
+    policy.act(obs, free, goal, start[:2], start[2])
+    policy.act(obs, free, goal, start[:2], start[2])  # the crop guess settles on the planned distance
+    field = policy.state.fmm_field
+
+    # a turn in place on the same map: the same field, and the step a fresh plan gives
+    twin = _without_cache(policy)
+    assert policy.act(obs, free, goal, start[:2], start[2] + TURN) == twin.act(obs, free, goal, start[:2], start[2] + TURN)
+    assert policy.state.fmm_field is field
+
+    # an obstacle cell next to the path, another goal cell, the escape radius: planned anew
+    blocked = obs.copy()
+    blocked[55, 62] = True
+    changes = [(blocked, goal, False), (obs, np.array([(100, 61)]), False), (obs, goal, True)]
+    for obstacle, target, escape in changes:
+        before = copy.deepcopy(policy)
+        if escape:
+            before.escape()
+        twin = _without_cache(before)
+        step = before.act(obstacle, free, target, start[:2], start[2])
+        assert step == twin.act(obstacle, free, target, start[:2], start[2])
+        assert before.state.fmm_field is not field
+        assert np.array_equal(before.state.fmm_field, twin.state.fmm_field)

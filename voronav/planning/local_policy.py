@@ -40,7 +40,9 @@ Collision marks are the caller's map's obstacles (``SemanticMap.mark_collision``
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -128,6 +130,8 @@ class LocalPolicyState:
     shape: tuple[int, int]  # (H, W) of the maps it plans on
     goal_key: tuple | None = None  # identifies the current goal (goal box, cell count, reach)
     last_distance_m: float | None = None  # distance planned at the previous call for this goal
+    fmm_key: tuple | None = None  # the inputs of the last FMM run (see LocalPolicy._fmm)
+    fmm_field: np.ndarray | None = None  # its arrival times, read-only
 
 
 class LocalPolicy:
@@ -227,7 +231,7 @@ class LocalPolicy:
         st.last_distance_m = distance_m = float(dist[start[0] - box[0], start[1] - box[2]])
         self.recovery.note_distance(distance_m)
         waypoint = self._waypoint(dist, box, start, (ar, ac))
-        action = self._steer(waypoint, (ar, ac), yaw, self._forward_gain(dist, box, (ar, ac), yaw))
+        action = self._steer(waypoint, (ar, ac), yaw, lambda: self._forward_gain(dist, box, (ar, ac), yaw))
         return PlanStep(action, PlanStatus.MOVING, waypoint, distance_m)
 
     # ------------------------------------------------------------------ internals
@@ -284,7 +288,7 @@ class LocalPolicy:
             trav, speed = self._traversible(obstacle, visited, box, agent)
             zone, seeds = self._zone(goal_rc, goal_box, box, reach)
             domain = (trav | zone) & ellipse if ellipse is not None else trav | zone
-            dist = fmm_distance(seeds, domain, cfg.cell_m, speed)
+            dist = self._fmm(seeds, domain, speed)
             start = self._start(dist, box, agent)
             d_start = math.inf if start is None else float(dist[start[0] - box[0], start[1] - box[2]])
             if ellipse is None or d_start <= length_m:
@@ -297,6 +301,17 @@ class LocalPolicy:
             # the extra keeps the growth finite against the FMM's rounding
             length_m = min(2.0 * length_m, d_start + cfg.crop_extra_m)
         return None if start is None else (dist, box, start)
+
+    def _fmm(self, seeds: np.ndarray, domain: np.ndarray, speed: np.ndarray | None) -> np.ndarray:
+        """Read-only :func:`fmm_distance` on the crop; the last field is given again when its inputs
+        are the same bytes (a turn in place where the map near the path did not change)."""
+        key = (seeds.shape, seeds.tobytes(), domain.tobytes(), None if speed is None else speed.tobytes())
+        st = self.state
+        if key != st.fmm_key:
+            field = fmm_distance(seeds, domain, self.config.cell_m, speed)
+            field.flags.writeable = False
+            st.fmm_key, st.fmm_field = key, field
+        return st.fmm_field
 
     @property
     def _radius_m(self) -> float:
@@ -374,8 +389,7 @@ class LocalPolicy:
         n = self.config.step_cells
         i0, j0 = max(ai - n, 0), max(aj - n, 0)
         sub = dist[i0:ai + n + 1, j0:aj + n + 1]
-        ii, jj = np.mgrid[i0:i0 + sub.shape[0], j0:j0 + sub.shape[1]]
-        sub = np.where((ii - ai) ** 2 + (jj - aj) ** 2 <= n * n, sub, np.inf)
+        sub = np.where(_disk_window(n, ai - i0, aj - j0, sub.shape), sub, np.inf)
         k = int(np.argmin(sub))
         if not np.isfinite(sub.flat[k]):
             return None
@@ -393,16 +407,17 @@ class LocalPolicy:
         ai, aj = math.floor(agent_rc[0]) - r0, math.floor(agent_rc[1]) - c0
         i0, j0 = max(ai - n, 0), max(aj - n, 0)
         sub = dist[i0:ai + n + 1, j0:aj + n + 1]
-        ii, jj = np.mgrid[i0:i0 + sub.shape[0], j0:j0 + sub.shape[1]]
-        reached = np.isfinite(sub) & ((ii - ai) ** 2 + (jj - aj) ** 2 <= n * n)
-        labels, _ = ndimage.label(reached)
-        own = labels[start[0] - r0 - i0, start[1] - c0 - j0]
-        k = int(np.argmin(np.where(labels == own, sub, np.inf)))
+        disk = _disk_window(n, ai - i0, aj - j0, sub.shape)
+        reached = np.isfinite(sub) & disk
+        if not np.array_equal(reached, disk):  # else all of the (connected) disk is start's pocket
+            labels, _ = ndimage.label(reached)
+            reached = labels == labels[start[0] - r0 - i0, start[1] - c0 - j0]
+        k = int(np.argmin(np.where(reached, sub, np.inf)))
         i, j = np.unravel_index(k, sub.shape)
         best = (int(i0 + i), int(j0 + j))
         # sample the segment from the agent to the cell centre at half-cell steps
         pr, pc = agent_rc[0] - r0, agent_rc[1] - c0
-        t = np.linspace(0.0, 1.0, 2 * n + 2)
+        t = _samples(1.0, 2 * n + 2)
         rows = np.floor(pr + t * (best[0] + 0.5 - pr)).astype(int)
         cols = np.floor(pc + t * (best[1] + 0.5 - pc)).astype(int)
         if np.isfinite(dist[rows, cols]).all():
@@ -447,7 +462,7 @@ class LocalPolicy:
         leaves the reached cells of the crop."""
         cfg = self.config
         n = cfg.forward_m / cfg.cell_m
-        t = np.linspace(0.0, n, math.ceil(2 * n) + 1)  # half-cell samples
+        t = _samples(n, math.ceil(2 * n) + 1)  # half-cell samples
         rows = np.floor(agent_rc[0] - box[0] + t * math.cos(yaw)).astype(int)
         cols = np.floor(agent_rc[1] - box[2] + t * math.sin(yaw)).astype(int)
         h, w = dist.shape
@@ -458,23 +473,43 @@ class LocalPolicy:
             return -math.inf
         return float(values[0] - values[-1])
 
-    def _steer(self, waypoint: tuple[int, int], agent_rc: tuple[float, float], yaw: float, gain_m: float) -> Action:
+    def _steer(self, waypoint: tuple[int, int], agent_rc: tuple[float, float], yaw: float,
+               gain_m: Callable[[], float]) -> Action:
         """Step forward when the heading error to the waypoint's centre is within half a turn, or,
         right after a forward step, within ``keep_forward_deg`` while the straight step stays on
         reached cells and gains at least ``forward_m * cos(keep_forward_deg)`` (so a goal between
         two headings costs a turn now and then, not every other step); else turn towards it.
-        After ``oscillation_turns`` alternating turns keep turning the same way until aligned."""
+        After ``oscillation_turns`` alternating turns keep turning the same way until aligned.
+        ``gain_m`` gives the forward gain (:meth:`_forward_gain`), asked only when it decides."""
         cfg = self.config
         error = wrap_angle(math.atan2(waypoint[1] + 0.5 - agent_rc[1], waypoint[0] + 0.5 - agent_rc[0]) - yaw)
         keep = math.radians(cfg.keep_forward_deg)
         recent = self.recovery.state.actions
         keep_going = (bool(recent) and recent[-1] == Action.MOVE_FORWARD and abs(error) <= keep
-                      and gain_m >= cfg.forward_m * math.cos(keep))
+                      and gain_m() >= cfg.forward_m * math.cos(keep))
         if abs(error) <= math.radians(cfg.turn_deg) / 2 or keep_going:
             action = Action.MOVE_FORWARD
         else:
             action = Action.TURN_RIGHT if error > 0 else Action.TURN_LEFT
         return self.recovery.break_oscillation(action)
+
+
+@functools.lru_cache(maxsize=16)  # one (n, clipping) per agent position class, asked every step
+def _disk_window(n: int, ai: int, aj: int, shape: tuple[int, int]) -> np.ndarray:
+    """(h, w) = ``shape`` bool, read-only: the cells of a window within ``n`` cells of its cell
+    ``(ai, aj)`` (the disk around the agent, clipped where the window is)."""
+    ii, jj = np.ogrid[:shape[0], :shape[1]]
+    out = (ii - ai) ** 2 + (jj - aj) ** 2 <= n * n
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=4)
+def _samples(stop: float, num: int) -> np.ndarray:
+    """Read-only ``np.linspace(0, stop, num)`` (the sample positions along a segment)."""
+    out = np.linspace(0.0, stop, num)
+    out.flags.writeable = False
+    return out
 
 
 def _union(a: Box, b: Box) -> Box:
@@ -489,12 +524,10 @@ def _goal_cells(goal: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     if goal.dtype == bool:
         if goal.shape != shape:
             raise ValueError(f"LocalPolicy.act: goal mask has shape {goal.shape}, expected {shape}")
-        rows, cols = np.flatnonzero(goal.any(axis=1)), np.flatnonzero(goal.any(axis=0))
-        if rows.size == 0:
-            return np.zeros((0, 2), int)
-        r0, c0 = rows[0], cols[0]
-        sub = np.argwhere(goal[r0:rows[-1] + 1, c0:cols[-1] + 1])
-        return sub + (r0, c0)
+        # one pass over the map, then only the rows with goal cells (in row-major order, as np.argwhere)
+        rows = np.flatnonzero(goal.any(axis=1))
+        i, cols = np.divmod(np.flatnonzero(goal[rows]), shape[1])
+        return np.stack((rows[i], cols), axis=1)
     if goal.ndim != 2 or goal.shape[1] != 2 or not np.issubdtype(goal.dtype, np.number):
         raise ValueError(f"LocalPolicy.act: goal must be a {shape} bool mask or (K, 2) cells, "
                          f"got {goal.dtype} array of shape {goal.shape}")
@@ -545,4 +578,6 @@ def fmm_distance(seeds: np.ndarray, domain: np.ndarray, dx: float, speed: np.nda
         d = skfmm.distance(phi, dx=dx) if speed is None else skfmm.travel_time(phi, speed, dx=dx)
     except ValueError:  # skfmm refuses e.g. a domain without a front to march
         return np.full(seeds.shape, np.inf)
-    return ma.filled(ma.asarray(d, float), np.inf)
+    if isinstance(d, ma.MaskedArray):  # skfmm masks the cells it did not reach
+        d = d.filled(np.inf)
+    return d
