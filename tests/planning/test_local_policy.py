@@ -372,9 +372,9 @@ def test_explored_window_inside_a_large_map_gives_the_same_step():
 
 
 def _without_cache(policy: LocalPolicy) -> LocalPolicy:
-    """A copy of ``policy`` that has forgotten its last FMM field (so it plans from scratch)."""
+    """A copy of ``policy`` that has forgotten its last FMM field and its clearances (so it plans from scratch)."""
     twin = copy.deepcopy(policy)
-    twin.state.fmm_key = twin.state.fmm_field = None
+    twin.state.fmm_key = twin.state.fmm_field = twin.state.clearance = None
     return twin
 
 
@@ -404,3 +404,38 @@ def test_the_fmm_field_is_reused_only_while_its_inputs_are_the_same():
         assert step == twin.act(obstacle, free, target, start[:2], start[2])
         assert before.state.fmm_field is not field
         assert np.array_equal(before.state.fmm_field, twin.state.fmm_field)
+
+
+def test_cached_clearances_give_the_traversible_map_and_speed_of_a_fresh_plan():
+    rng = np.random.default_rng(3)
+    obs = rng.random((150, 150)) < 0.01
+    visited = np.zeros_like(obs)
+    visited[60:90, 75] = True
+    policy = LocalPolicy(shape=obs.shape)
+
+    def check(box, agent):
+        twin = _without_cache(policy)
+        got, want = policy._traversible(obs, visited, box, agent), twin._traversible(obs, visited, box, agent)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+    box, agent = (50, 100, 50, 100), (75, 75)
+    check(box, agent)
+    e = policy.state.clearance.reach_cells
+    check((55, 105, 53, 103), (80, 78))  # moved: the new cells are computed
+    check((55, 105, 53, 103), (80, 78))  # nothing changed: all cached
+    obs[60, 60] = not obs[60, 60]  # a cell inside the crop changes: the cells within e of it are redone ...
+    check((55, 105, 53, 103), (80, 78))
+    valid = policy.state.clearance.valid
+    assert not valid[60 - e:55, 60 - e:60 + e].any() and valid[55:60 + e, 53:60 + e].all()  # ... when asked for
+    assert valid[50:55, 60 + e + 1:100].all()  # and the others are kept
+    obs[45, 100] = True  # beyond the box but within e of it
+    check((55, 105, 53, 103), (80, 78))
+    obs[2, 2] = True  # off every crop so far: seen when a crop first covers it
+    check((0, 40, 0, 40), (20, 20))
+    obs[79:82, 77:80] = True  # obstacles under the agent's footprint are not cached ...
+    check((55, 105, 53, 103), (80, 78))
+    obs[79:82, 77:80] = False  # ... and leave the cache as it was
+    check((55, 105, 53, 103), (80, 78))
+    policy.escape()  # another radius, another reach: the cache starts over
+    check((55, 105, 53, 103), (80, 78))
+    assert policy.state.clearance.reach_cells < e

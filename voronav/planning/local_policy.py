@@ -29,8 +29,10 @@ best path, so L grows until the ellipse covers the bounding window (explored are
 and goal plus ``margin_m``). Outside that window every cell is free, so reachability inside
 it is exact. The proximity cost lowers the speed near obstacles (speed <= 1, so travel time
 >= path length) and an arrival time <= L still proves the best path lies in the ellipse.
-The FMM field is recomputed on every call: the map changes every step, and the ellipse
-keeps the cost proportional to the path, not to the explored area.
+The FMM field is recomputed on every call (the map changes every step; a call whose FMM
+inputs are the very bytes of the last one's takes its field), and the ellipse keeps the cost
+proportional to the path, not to the explored area. The clearance to the obstacles is kept
+map-wide and computed again only near obstacle cells that changed.
 
 Stuck handling lives in :mod:`voronav.planning.recovery`: the policy's :class:`Recovery`
 ends a goal with status ``stuck`` (repeated collisions, no motion, or no progress towards
@@ -124,6 +126,19 @@ class PlanStep:
 
 
 @dataclass
+class ClearanceCache:
+    """Clearance of the map cells to the obstacles, kept between calls (see
+    :meth:`LocalPolicy._clearance`); (H, W) arrays. A valid cell's value follows from
+    ``obstacle`` within ``reach_cells`` of it; each crop of ``obstacle`` is brought up to date
+    before use, and the cells within reach of what changed become invalid."""
+
+    reach_cells: int  # values are exact up to this many cells, and at least that (or inf) beyond
+    obstacle: np.ndarray  # bool: the obstacles as last seen, on every crop looked at so far
+    valid: np.ndarray  # bool: cells whose value follows from ``obstacle``
+    clearance_m: np.ndarray  # float, metres
+
+
+@dataclass
 class LocalPolicyState:
     """What the policy remembers between calls (besides its :class:`Recovery`)."""
 
@@ -132,6 +147,7 @@ class LocalPolicyState:
     last_distance_m: float | None = None  # distance planned at the previous call for this goal
     fmm_key: tuple | None = None  # the inputs of the last FMM run (see LocalPolicy._fmm)
     fmm_field: np.ndarray | None = None  # its arrival times, read-only
+    clearance: ClearanceCache | None = None  # made on first use
 
 
 class LocalPolicy:
@@ -323,20 +339,8 @@ class LocalPolicy:
         """(trav, speed) on ``box``: bool traversible cells and the FMM speed (None without the
         proximity cost), from the clearance of every cell to the obstacles."""
         cfg = self.config
-        h, w = self.state.shape
         r0, r1, c0, c1 = box
-        # clearance needs obstacles up to radius + proximity beyond the box
-        e = math.ceil((self._radius_m + cfg.proximity_m) / cfg.cell_m) + 1
-        g0, g1, h0, h1 = max(r0 - e, 0), min(r1 + e, h), max(c0 - e, 0), min(c1 + e, w)
-        occupied = np.array(obstacle[g0:g1, h0:h1], bool)
-        # the agent's body fills its footprint, so obstacles mapped there are noise
-        rows, cols = disk_cells(agent, self._radius_m / cfg.cell_m, (g0, g1, h0, h1))
-        occupied[rows - g0, cols - h0] = False
-        inner = np.s_[r0 - g0:r1 - g0, c0 - h0:c1 - h0]
-        if occupied.any():
-            clearance = ndimage.distance_transform_edt(~occupied)[inner] * cfg.cell_m
-        else:  # the transform of an array without zeros is meaningless
-            clearance = np.full((r1 - r0, c1 - c0), np.inf)
+        clearance = self._clearance(obstacle, box, agent)
         # visited cells stay free (the agent stood there) unless an obstacle or collision mark is on them
         trav = (clearance >= self._radius_m) | (np.asarray(visited[r0:r1, c0:c1], bool) & (clearance > 0))
         ai, aj = agent[0] - r0, agent[1] - c0
@@ -350,6 +354,44 @@ class LocalPolicy:
         if cfg.proximity_cost:
             speed = np.clip((clearance - self._radius_m) / cfg.proximity_m, cfg.min_speed, 1.0)
         return trav, speed
+
+    def _clearance(self, obstacle, box: Box, agent: tuple[int, int]) -> np.ndarray:
+        """(h, w) metres from each cell of ``box`` to the nearest obstacle cell, the agent's
+        footprint excluded (its body fills it, so obstacles mapped there are noise); not to be
+        written (a view of the cache). Exact up to ``e`` cells, at least that or inf beyond:
+        ``e`` is the radius plus the proximity and a cell more, so every threshold in
+        :meth:`_traversible` (> 0, >= radius, full speed) answers the same there.
+
+        With no obstacle under the footprint the values come from the map-wide
+        :class:`ClearanceCache`: a cell is computed again only when an obstacle within ``e``
+        of it changed or it never was (the map grows a few cells a step, mostly off the crop)."""
+        cfg, st = self.config, self.state
+        h, w = st.shape
+        r0, r1, c0, c1 = box
+        e = math.ceil((self._radius_m + cfg.proximity_m) / cfg.cell_m) + 1
+        g0, g1, h0, h1 = grown = _grow(box, e, st.shape)
+        rows, cols = disk_cells(agent, self._radius_m / cfg.cell_m, grown)
+        if obstacle[rows, cols].any():  # cleared for this call only: computed apart
+            occupied = np.array(obstacle[g0:g1, h0:h1], bool)
+            occupied[rows - g0, cols - h0] = False
+            return _clearance_m(occupied, (r0 - g0, r1 - g0, c0 - h0, c1 - h0), cfg.cell_m)
+        cache = st.clearance
+        if cache is None or cache.reach_cells != e:
+            cache = st.clearance = ClearanceCache(e, np.zeros((h, w), bool), np.zeros((h, w), bool), np.empty((h, w)))
+        seen = np.asarray(obstacle[g0:g1, h0:h1], bool)
+        changed = seen != cache.obstacle[g0:g1, h0:h1]
+        if changed.any():
+            cache.obstacle[g0:g1, h0:h1] = seen
+            q0, q1, p0, p1 = _grow(_shift(_bbox(changed), g0, h0), e, st.shape)
+            cache.valid[q0:q1, p0:p1] = False
+        stale = ~cache.valid[r0:r1, c0:c1]
+        if stale.any():
+            u0, u1, v0, v1 = todo = _shift(_bbox(stale), r0, c0)
+            s0, s1, t0, t1 = _grow(todo, e, st.shape)
+            cache.clearance_m[u0:u1, v0:v1] = _clearance_m(cache.obstacle[s0:s1, t0:t1],
+                                                           (u0 - s0, u1 - s0, v0 - t0, v1 - t0), cfg.cell_m)
+            cache.valid[u0:u1, v0:v1] = True
+        return cache.clearance_m[r0:r1, c0:c1]
 
     def _zone(self, goal_rc: np.ndarray, goal_box: Box, box: Box, reach: float) -> tuple[np.ndarray, np.ndarray]:
         """(zone, goal) bool on ``box``: cells whose centre is within ``reach`` metres of a goal cell
@@ -514,6 +556,30 @@ def _samples(stop: float, num: int) -> np.ndarray:
 
 def _union(a: Box, b: Box) -> Box:
     return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
+
+
+def _grow(box: Box, n: int, shape: tuple[int, int]) -> Box:
+    """``box`` grown by ``n`` cells on every side, clipped to a map of ``shape``."""
+    return max(box[0] - n, 0), min(box[1] + n, shape[0]), max(box[2] - n, 0), min(box[3] + n, shape[1])
+
+
+def _shift(box: Box, dr: int, dc: int) -> Box:
+    return box[0] + dr, box[1] + dr, box[2] + dc, box[3] + dc
+
+
+def _bbox(mask: np.ndarray) -> Box:
+    """Bounding box of the True cells of a non-empty (h, w) bool mask."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+
+
+def _clearance_m(occupied: np.ndarray, inner: Box, cell_m: float) -> np.ndarray:
+    """Metres from each cell of the ``inner`` box of ``occupied`` ((h, w) bool) to its nearest
+    occupied cell; inf when there is none."""
+    r0, r1, c0, c1 = inner
+    if not occupied.any():  # the transform of an array without zeros is meaningless
+        return np.full((r1 - r0, c1 - c0), np.inf)
+    return ndimage.distance_transform_edt(~occupied)[r0:r1, c0:c1] * cell_m
 
 
 def _goal_cells(goal: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
