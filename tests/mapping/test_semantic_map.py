@@ -292,6 +292,32 @@ def test_collision_marks_the_cells_just_ahead():
     assert np.abs(z).max() <= CFG.collision_width_m / 2 + CFG.cell_m
 
 
+
+def test_obstacle_mask_follows_every_writer():
+    # obstacle_mask() is kept between calls: each writer must renew it, and masks handed out
+    # before must not change.
+    m = new_map()
+    depth, labels = render_box_room(ROOM, CAM, START)
+    steps = [
+        lambda: m.update(depth, START, labels),
+        lambda: m.mark_collision(0.0, 0.0, math.pi / 2),
+        lambda: m.update(depth, Pose(0.4, -0.3, 2.0), labels),
+        lambda: m.clear_collisions(),
+        lambda: m.mark_collision(0.3, 0.2, 0.0),
+        lambda: (m.obstacle_counts.__setitem__((slice(10, 12), slice(20, 30)), 1), m._touch(10, 12, 20, 30)),
+    ]
+    handed_out = []
+    for step in steps:
+        step()
+        fresh = (m.obstacle_counts >= m.config.obstacle_threshold) | m.collisions
+        mask = m.obstacle_mask()
+        assert np.array_equal(mask, fresh) and mask is m.obstacle_mask()
+        assert not mask.flags.writeable
+        handed_out.append((mask, mask.copy()))
+    assert len({id(mask) for mask, _ in handed_out}) == len(steps)
+    assert all(np.array_equal(mask, copy) for mask, copy in handed_out)
+
+
 def test_category_lookup_maps_object_types_to_channels():
     vocab = LabelVocabulary(["ArmChair", "Chair", "Bed", "Apple", "DiningTable"])
     lut = category_lookup(vocab.names, CFG.categories)

@@ -57,13 +57,14 @@ class _ViewGeometry:
     up: np.ndarray  # (H' * W',) float32, up component
     forward: np.ndarray  # (H' * W',) float32, horizontal forward component
     horizontal: np.ndarray  # (H' * W',) float32, horizontal length
-    sector: np.ndarray  # (H' * W',) int32, azimuth sector
+    sector_bin: np.ndarray  # (H' * W',) int32, azimuth sector * n_rho: the sector's first (sector, distance) bin
     expects_floor: np.ndarray  # (H' * W',) bool, the ray meets the floor within max depth
     n_sectors: int
     n_rho: int  # horizontal-distance bins of one cell each
     ray_azimuth: np.ndarray  # (R,) carve-ray azimuths, radians right of the heading
     ray_sector: np.ndarray  # (R,) int, sector of each carve ray
-    radii: np.ndarray  # (S,) float32, radial sample distances along carve rays, metres
+    radii: np.ndarray  # (S,) float64, radial sample distances along carve rays, metres (float32 values), ascending
+    radii_cells: np.ndarray  # (S,) float64, the same in cells (float32 quotients, as they always were)
 
 
 def _bounds(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
@@ -72,8 +73,11 @@ def _bounds(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
 
 
 def _saturating_add(counts: np.ndarray, add: np.ndarray) -> None:
-    """counts += add in place, clipped at the uint16 maximum."""
-    counts += np.minimum(add, _COUNT_MAX - counts.astype(np.int64)).astype(np.uint16)
+    """uint16 counts += integer add (>= 0, same shape) in place, clipped at the uint16 maximum."""
+    if int(counts.max()) + int(add.max()) <= _COUNT_MAX:  # the usual case: nothing saturates
+        np.add(counts, add, out=counts, casting="unsafe")
+    else:
+        counts += np.minimum(add, _COUNT_MAX - counts.astype(np.int64)).astype(np.uint16)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -112,6 +116,8 @@ class SemanticMap:
     trajectory: list[tuple[float, float]] = field(default_factory=list)
     touched: tuple[int, int, int, int] | None = None
     _views: dict[float, _ViewGeometry] = field(default_factory=dict, repr=False)
+    # obstacle_mask() until the next write (_touch, clear_collisions): callers ask several times a step
+    _obstacles: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def create(cls, config: MapConfig, camera: CameraConfig, origin_x: float, origin_z: float) -> "SemanticMap":
@@ -173,13 +179,14 @@ class SemanticMap:
         with np.errstate(invalid="ignore"):
             valid = (d >= cam.min_depth_m) & (d <= cam.max_depth_m)  # NaN fails both
             height = cam.height_m + d * view.up
-        floor = valid & (height < cfg.obstacle_min_m)
-        obstacle = valid & (height >= cfg.obstacle_min_m) & (height < cam.height_m + cfg.obstacle_above_camera_m)
-        hits = np.flatnonzero(floor | obstacle)
-        hit_depth, hit_floor = d[hits], floor[hits]
+        # Floor points lie below obstacle_min_m, obstacle points from there to the band's top.
+        top = max(cfg.obstacle_min_m, cam.height_m + cfg.obstacle_above_camera_m)
+        hits = np.flatnonzero(valid & (height < top))
+        hit_depth, hit_height = d[hits], height[hits]
+        hit_floor = hit_height < cfg.obstacle_min_m
         rowf, colf = self._cells(view, pose, hits, hit_depth)
         self._add_points(rowf, colf, ~hit_floor)
-        tall = obstacle[hits] & (height[hits] >= cfg.wall_min_m)
+        tall = ~hit_floor & (hit_height >= cfg.wall_min_m)
         if tall.any():
             self._mark(self.walls, rowf[tall].astype(np.int64), colf[tall].astype(np.int64))
         if labels is not None:
@@ -199,19 +206,30 @@ class SemanticMap:
         rowf = (pose.z - self.grid.z0) / cell + forward * cos_y - right * sin_y
         return rowf, colf
 
-    def _on_map(self, rowf: np.ndarray, colf: np.ndarray, *extra: np.ndarray) -> list[np.ndarray]:
-        """Integer rows and cols of the fractional cell coordinates on the map, with the matching ``extra`` items."""
+    def _on_map(
+        self, rowf: np.ndarray, colf: np.ndarray, *extra: np.ndarray
+    ) -> tuple[list[np.ndarray], tuple[int, int, int, int]] | None:
+        """Integer rows and cols of the fractional cell coordinates on the map, with the matching
+        ``extra`` items, and their half-open (row0, row1, col0, col1) box; None if none is on the map."""
+        if not rowf.size:
+            return None
+        lo_r, hi_r, lo_c, hi_c = rowf.min(), rowf.max(), colf.min(), colf.max()
+        if lo_r >= 0 and lo_c >= 0 and hi_r < self.grid.rows and hi_c < self.grid.cols:
+            # Usually the whole view lies on the map: no selection, and the float extremes
+            # truncate to the integer ones.
+            return [rowf.astype(np.int32), colf.astype(np.int32), *extra], (int(lo_r), int(hi_r) + 1, int(lo_c), int(hi_c) + 1)
         inside = (colf >= 0) & (colf < self.grid.cols) & (rowf >= 0) & (rowf < self.grid.rows)
-        if not inside.all():  # boolean selection is slow; usually the whole view lies on the map
-            rowf, colf, extra = rowf[inside], colf[inside], [e[inside] for e in extra]
-        return [rowf.astype(np.int32), colf.astype(np.int32), *extra]
+        if not inside.any():
+            return None
+        rows, cols = rowf[inside].astype(np.int32), colf[inside].astype(np.int32)
+        return [rows, cols, *(e[inside] for e in extra)], _bounds(rows, cols)
 
     def _add_points(self, rowf: np.ndarray, colf: np.ndarray, is_obstacle: np.ndarray) -> None:
         """Explored flags for floor and obstacle points, obstacle counts for the latter."""
-        rows, cols, is_obstacle = self._on_map(rowf, colf, is_obstacle)
-        if not rows.size:
+        on_map = self._on_map(rowf, colf, is_obstacle)
+        if on_map is None:
             return
-        r0, r1, c0, c1 = _bounds(rows, cols)
+        (rows, cols, is_obstacle), (r0, r1, c0, c1) = on_map
         h, w = r1 - r0, c1 - c0
         key = (rows - r0) * w + (cols - c0) + is_obstacle * (h * w)
         counts = np.bincount(key, minlength=2 * h * w).reshape(2, h, w)
@@ -222,18 +240,18 @@ class SemanticMap:
 
     def _add_categories(self, rowf: np.ndarray, colf: np.ndarray, labels: np.ndarray) -> None:
         """Category counts of labelled points (``labels`` = their category indices)."""
-        rows, cols, labels = self._on_map(rowf, colf, labels)
-        if not rows.size:
+        on_map = self._on_map(rowf, colf, labels)
+        if on_map is None:
             return
-        present = np.flatnonzero(np.bincount(labels, minlength=len(self.config.categories)))
-        compact = np.searchsorted(present, labels)
-        r0, r1, c0, c1 = _bounds(rows, cols)
-        h, w = r1 - r0, c1 - c0
-        key = compact * (h * w) + (rows - r0) * w + (cols - c0)
-        counts = np.bincount(key, minlength=len(present) * h * w).reshape(len(present), h, w)
-        for i, category in enumerate(present):
-            _saturating_add(self.category_counts[category, r0:r1, c0:c1], counts[i])
-        self._touch(r0, r1, c0, c1)
+        (rows, cols, labels), box = on_map
+        # Few labelled points over K windows: count them sorted, per flat (category, row, col) index.
+        g = self.grid
+        cells, n = np.unique((labels.astype(np.int64) * g.rows + rows) * g.cols + cols, return_counts=True)
+        flat = self.category_counts.reshape(-1)
+        counts = flat[cells]
+        _saturating_add(counts, n)
+        flat[cells] = counts
+        self._touch(*box)
 
     def _carve(
         self, view: _ViewGeometry, pose: Pose, hits: np.ndarray, depth: np.ndarray, is_floor: np.ndarray,
@@ -249,29 +267,28 @@ class SemanticMap:
         if not view.expects_floor.any():
             return
         cell = self.config.cell_m
-        blocked = np.flatnonzero(view.expects_floor & ~valid)  # saw something nearer than min depth
         rho = np.minimum((depth * view.horizontal[hits] / cell).astype(np.int32), view.n_rho - 1)
         # Histogram over (kind, sector, distance bin); kind 0 = stops the ray, 1 = floor.
-        sectors = np.concatenate([view.sector[hits], view.sector[blocked]])
-        rho = np.concatenate([rho, np.zeros(len(blocked), np.int32)])
-        kind = np.concatenate([is_floor, np.zeros(len(blocked), bool)])
         plane = view.n_sectors * view.n_rho
-        hist = np.bincount(kind * plane + sectors * view.n_rho + rho, minlength=2 * plane)
-        hist = hist.reshape(2, view.n_sectors, view.n_rho) > 0
-        stop, seen_floor = hist[0], hist[1]
+        hist = np.zeros(2 * plane, bool)
+        hist[view.sector_bin[hits] + rho + plane * is_floor] = True
+        hist[view.sector_bin[view.expects_floor & ~valid]] = True  # saw something nearer than min depth
+        stop, seen_floor = hist.reshape(2, view.n_sectors, view.n_rho)
         # Reach the near edge of the distance bin of the stop or of the farthest floor point:
         # those points mark their own cells, and a carve ray must not cross a wall's base.
         last_floor = view.n_rho - 1 - np.argmax(seen_floor[:, ::-1], axis=1)
         reach_bins = np.where(stop.any(axis=1), np.argmax(stop, axis=1), np.where(seen_floor.any(axis=1), last_floor, 0))
         reach = reach_bins[view.ray_sector] * cell  # metres along each carve ray
-        n = int(np.searchsorted(view.radii, reach.max()))
-        if n == 0:
+        # Each carve ray samples the radii short of its reach, a prefix of the ascending radii;
+        # the samples of all rays one after the other.
+        count = np.searchsorted(view.radii, reach)
+        total = int(count.sum())
+        if total == 0:
             return
-        ray, step = np.nonzero(view.radii[None, :n] < reach[:, None])
+        r = view.radii_cells[np.arange(total) - np.repeat(np.cumsum(count) - count, count)]
         azimuth = pose.yaw + view.ray_azimuth
-        r = view.radii[step] / cell
-        cols = np.floor((pose.x - self.grid.x0) / cell + r * np.sin(azimuth)[ray]).astype(np.int64)
-        rows = np.floor((pose.z - self.grid.z0) / cell + r * np.cos(azimuth)[ray]).astype(np.int64)
+        cols = np.floor((pose.x - self.grid.x0) / cell + r * np.repeat(np.sin(azimuth), count)).astype(np.int64)
+        rows = np.floor((pose.z - self.grid.z0) / cell + r * np.repeat(np.cos(azimuth), count)).astype(np.int64)
         self._mark(self.explored, rows, cols)
 
     def _paint_agent(self, x: float, z: float) -> None:
@@ -288,16 +305,24 @@ class SemanticMap:
         self._mark(self.explored, row + disk[:, 0], col + disk[:, 1])
         self.trajectory.append((float(x), float(z)))
 
-    def _mark(self, layer: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Set ``layer`` at the cells inside the map; returns the inside mask."""
-        inside = self.grid.contains(rows, cols)
-        rows, cols = rows[inside], cols[inside]
-        if rows.size:
-            layer[rows, cols] = True
-            self._touch(*_bounds(rows, cols))
-        return inside
+    def _mark(self, layer: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> None:
+        """Set (M, M) ``layer`` (C-contiguous, as :meth:`create` makes it) at the cells
+        (int arrays ``rows``, ``cols``) inside the map."""
+        if not rows.size:
+            return
+        box = _bounds(rows, cols)
+        if box[0] < 0 or box[2] < 0 or box[1] > self.grid.rows or box[3] > self.grid.cols:  # usually all inside
+            inside = self.grid.contains(rows, cols)
+            if not inside.any():
+                return
+            rows, cols = rows[inside], cols[inside]
+            box = _bounds(rows, cols)
+        layer.reshape(-1)[rows * self.grid.cols + cols] = True  # flat indices: faster than (rows, cols)
+        self._touch(*box)
 
     def _touch(self, r0: int, r1: int, c0: int, c1: int) -> None:
+        """Grow ``touched`` by a box just written (whoever writes the layers calls this)."""
+        self._obstacles = None
         if self.touched is None:
             self.touched = (r0, r1, c0, c1)
         else:
@@ -328,18 +353,21 @@ class SemanticMap:
         sector = np.minimum(((azimuth - a0) / span * n_sectors).astype(np.int32), n_sectors - 1)
         n_rays = int(math.ceil(span * rho_max / (_CARVE_STEP * cfg.cell_m))) + 1
         ray_azimuth = np.linspace(a0, a0 + span, n_rays)
+        n_rho = int(math.ceil(rho_max / cfg.cell_m)) + 1
+        radii = np.arange(0.0, rho_max, _CARVE_STEP * cfg.cell_m, dtype=np.float32)
         return _ViewGeometry(
             right=right.astype(np.float32).ravel(),
             up=up.astype(np.float32).ravel(),
             forward=forward.astype(np.float32).ravel(),
             horizontal=horizontal.astype(np.float32).ravel(),
-            sector=sector.ravel(),
+            sector_bin=(sector * n_rho).ravel(),
             expects_floor=(-up * cam.max_depth_m >= cam.height_m).ravel(),
             n_sectors=n_sectors,
-            n_rho=int(math.ceil(rho_max / cfg.cell_m)) + 1,
+            n_rho=n_rho,
             ray_azimuth=ray_azimuth,
             ray_sector=np.minimum(((ray_azimuth - a0) / span * n_sectors).astype(np.int64), n_sectors - 1),
-            radii=np.arange(0.0, rho_max, _CARVE_STEP * cfg.cell_m, dtype=np.float32),
+            radii=radii.astype(np.float64),
+            radii_cells=(radii / cfg.cell_m).astype(np.float64),
         )
 
     # ------------------------------------------------------------------ queries
@@ -357,6 +385,7 @@ class SemanticMap:
     def clear_collisions(self) -> None:
         """Forget the collision marks (the escape does, when the marks seem to box the agent in)."""
         self.collisions[:] = False
+        self._obstacles = None
 
     def world_to_cell(self, x, z):
         """(row, col) int cell indices of world points (metres); may lie outside the map."""
@@ -379,14 +408,16 @@ class SemanticMap:
         return _read_only(self.explored[window or np.s_[:, :]])
 
     def obstacle_mask(self, window: Window | None = None) -> np.ndarray:
-        """(M, M) bool: cells with at least ``obstacle_threshold`` obstacle points or a collision
-        mark (or ``window`` of it)."""
-        if window is None:  # nothing lies outside the written box: compute only that
+        """Read-only (M, M) bool: cells with at least ``obstacle_threshold`` obstacle points or a
+        collision mark; or a new array of ``window`` of it."""
+        if window is not None:
+            return (self.obstacle_counts[window] >= self.config.obstacle_threshold) | self.collisions[window]
+        if self._obstacles is None:  # a new array: masks handed out before stay as they were
             out = np.zeros(self.explored.shape, bool)
-            box = self.explored_bbox()
+            box = self.explored_bbox()  # nothing lies outside the written box: compute only that
             out[box] = self.obstacle_mask(box)
-            return out
-        return (self.obstacle_counts[window] >= self.config.obstacle_threshold) | self.collisions[window]
+            self._obstacles = _read_only(out)
+        return self._obstacles
 
     def wall_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the cells with obstacle points at least ``wall_min_m`` high, or of ``window``."""
