@@ -63,8 +63,8 @@ class _ViewGeometry:
     n_rho: int  # horizontal-distance bins of one cell each
     ray_azimuth: np.ndarray  # (R,) carve-ray azimuths, radians right of the heading
     ray_sector: np.ndarray  # (R,) int, sector of each carve ray
-    radii: np.ndarray  # (S,) float64, radial sample distances along carve rays, metres (float32 values), ascending
-    radii_cells: np.ndarray  # (S,) float64, the same in cells (float32 quotients, as they always were)
+    radii: np.ndarray  # (S,) float64 (float32 values), ascending radial sample distances along carve rays, metres
+    radii_cells: np.ndarray  # (S,) float64, the same in cells (float32 quotients radii / cell_m)
 
 
 def _bounds(rows: np.ndarray, cols: np.ndarray) -> tuple[int, int, int, int]:
