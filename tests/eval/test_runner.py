@@ -18,6 +18,7 @@ from voronav.eval.parallel import WorkerError
 from voronav.eval.results import REQUIRED_FIELDS, TruncatedResultsWarning, read_results, result_key
 from voronav.eval.runner import (
     EpisodeRunner,
+    agent_pixels,
     detection_correct,
     episode_seed,
     evaluate,
@@ -25,6 +26,7 @@ from voronav.eval.runner import (
     goal_objects,
     load_benchmark,
     run_episode,
+    sighting_pixels,
     target_visible,
 )
 from voronav.eval.metrics import EvalConfig
@@ -278,6 +280,20 @@ def test_target_visible_needs_enough_pixels_in_depth_range():
     instance[:4, :10] = 3  # another object
     assert not target_visible(instance, depth, ids, cfg)
     assert not target_visible(instance, depth, np.array([], dtype=np.int32), cfg)
+
+
+def test_the_sighting_check_reads_the_pixels_the_map_casts():
+    """At the default frame and map settings the harness's grid is the agent's own: the
+    sighting check casts no extra rays."""
+    settings = load_settings(None, [])
+    assert sighting_pixels(settings.env.camera.width, settings.eval) == agent_pixels(settings)[0]
+    instance = np.zeros((8, 8), dtype=np.int32)
+    instance[0::2, 0::2] = 7  # block corners only: not read
+    depth = np.full((8, 8), 1.0, dtype=np.float32)
+    cfg = EvalConfig(seen_min_fraction=0.01, seen_width_px=4)
+    assert not target_visible(instance, depth, np.array([7]), cfg)
+    instance[1::2, 1::2] = 7  # block centres
+    assert target_visible(instance, depth, np.array([7]), cfg)
 
 
 def test_failure_classes_from_claims(settings, bench):

@@ -165,9 +165,14 @@ def goal_instance_ids(env: ObjectNavEnv, category: str) -> np.ndarray:
 
 
 def sighting_pixels(width: int, config: EvalConfig) -> PixelGrid:
-    """The pixels :func:`target_visible` reads in frames ``width`` pixels wide: every k-th of
-    each row and column, k such that about ``seen_width_px`` columns remain."""
-    return PixelGrid(max(1, width // config.seen_width_px))
+    """The pixels :func:`target_visible` reads in frames ``width`` pixels wide: the centre of
+    each k x k block, k such that about ``seen_width_px`` columns remain. Centres, as the
+    semantic map samples its blocks (:func:`agent_pixels`): at the default 640 px and
+    ``agent.map.downscale=4`` they are the pixels the env casts anyway, and the check casts
+    nothing more (it cast a second grid each step until the target was seen, 15 % of an
+    evaluation's time, docs/performance.md)."""
+    k = max(1, width // config.seen_width_px)
+    return PixelGrid(k, k // 2)
 
 
 def target_visible(instance: np.ndarray, depth: np.ndarray, goal_ids: np.ndarray, config: EvalConfig) -> bool:
@@ -176,9 +181,10 @@ def target_visible(instance: np.ndarray, depth: np.ndarray, goal_ids: np.ndarray
     :class:`EvalConfig` for the thresholds."""
     if goal_ids.size == 0:
         return False
-    stride = sighting_pixels(instance.shape[1], config).stride
-    ids = instance[::stride, ::stride]
-    d = depth.reshape(instance.shape)[::stride, ::stride]
+    grid = sighting_pixels(instance.shape[1], config)
+    read = np.s_[grid.offset :: grid.stride, grid.offset :: grid.stride]
+    ids = instance[read]
+    d = depth.reshape(instance.shape)[read]
     hit = np.isin(ids, goal_ids) & (d > 0) & (d <= config.seen_max_depth_m)
     count = int(np.count_nonzero(hit))
     return count > 0 and count >= config.seen_min_fraction * hit.size
