@@ -168,6 +168,8 @@ def run_bench(settings, houses: str | None = None, repeats: int = 30, max_steps:
         goal[rows[far], cols[far]] = True
 
     def fmm_step():
+        # A plan from scratch: the policy's caches (FMM field, clearance) would answer the repeat.
+        agent.policy.state = dataclasses.replace(agent.policy.state, fmm_key=None, fmm_field=None, clearance=None)
         agent.policy.act(obstacle, semantic_map.trail_mask(), goal, agent._rcf(poses[-1]), poses[-1].yaw,
                          window=semantic_map.explored_bbox())
 
