@@ -167,3 +167,35 @@ def test_free_space_is_eroded_by_the_robot_radius_so_narrow_gaps_carry_no_path()
         assert not rvg.empty
         assert (max(n.col for n in rvg.nodes) > 74) == crosses, gap
         assert rvg.full_mask(rvg.free)[:, 74:].any() == crosses
+
+
+
+def test_without_smoothing_the_agents_component_is_not_searched_twice():
+    """With smooth_radius_m 0 the agent's component is taken once: the same free space and
+    cell as keeping the component of that component again (the cleaning's last step), for
+    agents on free space and snapped onto it."""
+    from scipy import ndimage as ndi
+    from skimage.morphology import remove_small_holes
+
+    from voronav.graph.free_space import _component_at
+
+    cfg = RVGConfig(cell_m=0.1, work_cell_m=0.1)
+    assert cfg.smooth_radius_m == 0
+    rng = np.random.default_rng(5)
+    min_cells, snap = cfg.area_cells(cfg.min_component_m2), cfg.cells(cfg.agent_snap_m)
+    snapped = 0
+    for _ in range(150):
+        explored = rng.random((30, 40)) < 0.95
+        obstacle = ndi.binary_dilation(rng.random((30, 40)) < 0.02, iterations=int(rng.integers(1, 3)))
+        agent = (int(rng.integers(-2, 32)), int(rng.integers(-2, 42)))
+        space = free_space(explored, obstacle, agent, cfg)
+        raw = remove_small_holes(explored & ~obstacle, max_size=cfg.area_cells(cfg.hole_area_m2))
+        region, _ = _component_at(raw, agent, snap, min_cells)
+        if region is None:
+            assert space.agent_rc is None and not space.free.any()
+            continue
+        free, cell = _component_at(region, agent, snap, min_cells)
+        np.testing.assert_array_equal(space.free, free)
+        assert space.agent_rc == cell
+        snapped += cell != agent
+    assert snapped > 10

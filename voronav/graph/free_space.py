@@ -135,10 +135,12 @@ def free_space(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, 
     if region is None:
         return empty
     radius = int(round(config.cells(config.smooth_radius_m)))
-    smooth = ndi.binary_opening(region, structure=disk(radius).astype(bool)) if radius >= 1 else region
-    free, cell = _component_at(smooth, agent_rc, snap, min_cells)
-    if free is None:
-        return empty
+    free = region  # without smoothing, keeping the agent's component again would give region and cell back
+    if radius >= 1:
+        smooth = ndi.binary_opening(region, structure=disk(radius).astype(bool))
+        free, cell = _component_at(smooth, agent_rc, snap, min_cells)
+        if free is None:
+            return empty
     return FreeSpace(free, _frontier(region, explored, obstacle, config), cell)
 
 
