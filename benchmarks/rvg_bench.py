@@ -27,13 +27,13 @@ import numpy as np
 from skan.csr import PathGraph, pixel_graph
 
 import voronav.graph.rvg as rvg_module
-from voronav.graph.bench import median_ms, median_rvg_ms
+from voronav.graph.bench import median_ms, median_rvg_ms, skan_skeleton_graph
 from voronav.graph.clearance import Surroundings
 from voronav.graph.config import RVGConfig
 from voronav.graph.free_space import explored_crop, free_space
 from voronav.graph.reduce import reduce_graph
 from voronav.graph.roles import near_frontier
-from voronav.graph.skeleton_graph import add_path_edge, gvd_skeleton, skan_skeleton_graph, skeleton_graph
+from voronav.graph.skeleton_graph import add_path_edge, gvd_skeleton, skeleton_graph
 from voronav.graph.synthetic import house_map, masks
 from voronav.graph.work_grid import coarsen
 
@@ -79,7 +79,8 @@ def sknw_graph(skeleton: np.ndarray) -> nx.MultiGraph:
     return graph
 
 
-BUILDERS = {"voronav": skeleton_graph, "skan.Skeleton": skan_skeleton_graph, "skan PathGraph": skan_pathgraph_graph, "sknw": sknw_graph}
+BUILDERS = {"voronav": skeleton_graph, "skan.Skeleton": skan_skeleton_graph, "skan PathGraph": skan_pathgraph_graph,
+            "sknw": sknw_graph}
 
 
 def stage_ms(config: RVGConfig, seed: int, repeats: int) -> dict[str, float]:

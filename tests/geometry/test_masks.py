@@ -47,9 +47,7 @@ def test_inflated_mask_follows_a_changing_mask_exactly(radius):
         np.testing.assert_array_equal(out, inflate(mask, radius))
         assert not out.flags.writeable
         rows, cols = np.nonzero(mask)
-        if rows.size:  # the box holds every True cell
-            r0, r1, c0, c1 = grown.box
-            assert r0 <= rows.min() and rows.max() < r1 and c0 <= cols.min() and cols.max() < c1
+        assert grown.box == ((rows.min(), rows.max() + 1, cols.min(), cols.max() + 1) if rows.size else None)
     np.testing.assert_array_equal(grown.update(mask), inflate(mask, radius))  # unchanged mask
     other = np.ones((5, 5), bool)  # another shape starts over
     np.testing.assert_array_equal(grown.update(other), inflate(other, radius))
@@ -60,3 +58,16 @@ def test_dilate8_is_binary_dilation_with_the_eight_neighbourhood():
     for shape in [(1, 1), (1, 7), (6, 1), (23, 31)]:
         mask = rng.random(shape) < 0.2
         np.testing.assert_array_equal(dilate8(mask), ndimage.binary_dilation(mask, structure=np.ones((3, 3), bool)))
+
+
+def test_inflated_mask_follows_one_map_after_another():
+    """A new episode's map replaces the last one: its box is the new map's own, not the union."""
+    grown = InflatedMask(2.0)
+    first = np.zeros((50, 50), bool)
+    first[5:10, 5:10] = True
+    grown.update(first)
+    second = np.zeros((50, 50), bool)
+    second[30:35, 40:44] = True
+    np.testing.assert_array_equal(grown.update(second), inflate(second, 2.0))
+    assert grown.box == (30, 35, 40, 44)
+    assert grown.update(np.zeros((50, 50), bool)).sum() == 0 and grown.box is None

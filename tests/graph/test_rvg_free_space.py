@@ -169,7 +169,6 @@ def test_free_space_is_eroded_by_the_robot_radius_so_narrow_gaps_carry_no_path()
         assert rvg.full_mask(rvg.free)[:, 74:].any() == crosses
 
 
-
 def test_without_smoothing_the_agents_component_is_not_searched_twice():
     """With smooth_radius_m 0 the agent's component is taken once: the same free space and
     cell as keeping the component of that component again (the cleaning's last step), for

@@ -155,3 +155,32 @@ def test_graph_cache_inflation_is_the_crops_inflation():
     got = cache.inflated(obstacle, crop, 3.0)
     np.testing.assert_array_equal(got, inflate(obstacle[crop.slices], 3.0))
     assert not got[-1].any()  # the outside obstacle does not reach in
+
+
+def test_graph_cache_gives_the_extraction_without_it_over_growing_maps_and_episodes(monkeypatch):
+    """Two 'episodes' (maps explored from different starts) through one cache, the explored
+    area growing each step: every RVG equals the one extracted without a cache, and the
+    inflation never falls back to the crop's own (all obstacles lie inside the crop)."""
+    import voronav.graph.rvg as rvg_module
+    from voronav.graph.rvg import GraphCache
+
+    fallbacks = []
+    crop_inflate = rvg_module.inflate
+    monkeypatch.setattr(rvg_module, "inflate", lambda *a: fallbacks.append(1) or crop_inflate(*a))
+    occ, agent = house_map(seed=2)
+    explored_all, obstacle_all = masks(occ)
+    cache = GraphCache()
+    rows, cols = np.indices(occ.shape)
+    for start in (agent, (agent[0] + 60, agent[1] - 40)):
+        for radius in range(20, 120, 20):
+            seen = (rows - start[0]) ** 2 + (cols - start[1]) ** 2 <= radius**2
+            explored, obstacle = explored_all & seen, obstacle_all & seen
+            with_cache = extract_rvg(explored, obstacle, start, RVGConfig(), cache)
+            monkeypatch.setattr(rvg_module, "inflate", crop_inflate)
+            alone = extract_rvg(explored, obstacle, start, RVGConfig())
+            monkeypatch.setattr(rvg_module, "inflate", lambda *a: fallbacks.append(1) or crop_inflate(*a))
+            assert with_cache.nodes == alone.nodes and with_cache.neighbors == alone.neighbors
+            assert len(with_cache.edges) == len(alone.edges)
+            for a, b in zip(with_cache.edges, alone.edges):
+                assert (a.u, a.v, a.length_m) == (b.u, b.v, b.length_m) and np.array_equal(a.path, b.path)
+    assert not fallbacks

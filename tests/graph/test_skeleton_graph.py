@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
-from voronav.graph.skeleton_graph import gvd_skeleton, path_length, skan_skeleton_graph, skeleton_graph
+from voronav.graph.bench import skan_skeleton_graph
+from voronav.graph.skeleton_graph import gvd_skeleton, path_length, skeleton_graph
 
 pytest.importorskip("skan")  # a test dependency: the reference
 

@@ -292,7 +292,6 @@ def test_collision_marks_the_cells_just_ahead():
     assert np.abs(z).max() <= CFG.collision_width_m / 2 + CFG.cell_m
 
 
-
 def test_obstacle_mask_follows_every_writer():
     # obstacle_mask() is kept between calls: each writer must renew it, and masks handed out
     # before must not change.
@@ -333,3 +332,16 @@ def test_goal_categories_come_first():
     assert CFG.categories[: len(GOAL_CATEGORIES)] == tuple(GOAL_CATEGORIES)
     assert 15 <= len(SCENE_CATEGORIES) <= 25
 
+
+
+def test_counts_saturate_at_the_uint16_maximum():
+    """Both ways of adding counts: the plain add when nothing can reach the limit, the
+    clipped one when something can (cells already near it and cells far from it)."""
+    from voronav.mapping.semantic_map import _saturating_add
+
+    counts = np.array([[0, 10], [65530, 65535]], dtype=np.uint16)
+    _saturating_add(counts, np.array([[3, 0], [10, 1]]))
+    assert counts.tolist() == [[3, 10], [65535, 65535]]
+    low = np.array([1, 2], dtype=np.uint16)
+    _saturating_add(low, np.array([4, 0]))
+    assert low.tolist() == [5, 2] and low.dtype == np.uint16

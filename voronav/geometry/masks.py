@@ -112,20 +112,35 @@ def inflate(mask: np.ndarray, radius_cells: float) -> np.ndarray:
     return out
 
 
-def _changed_box(a: np.ndarray, b: np.ndarray) -> Box | None:
-    """Bounding box (r0, r1, c0, c1) of the cells where masks ``a`` and ``b`` (h, w) differ; None if nowhere."""
-    diff = a != b
-    rows = np.flatnonzero(diff.any(axis=1))
+def bounding_box(mask: np.ndarray) -> Box | None:
+    """Half-open box (r0, r1, c0, c1) of the True cells of an (h, w) bool mask; None if none."""
+    mask = np.asarray(mask)
+    rows = np.flatnonzero(mask.any(axis=1))
     if rows.size == 0:
         return None
-    cols = np.flatnonzero(diff[rows[0] : rows[-1] + 1].any(axis=0))
+    cols = np.flatnonzero(mask[rows[0] : rows[-1] + 1].any(axis=0))
     return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
 
 
-def _union(a: Box | None, b: Box | None) -> Box | None:
+def box_union(a: Box | None, b: Box | None) -> Box | None:
+    """The smallest box holding boxes ``a`` and ``b`` (None: no box)."""
     if a is None or b is None:
         return a or b
     return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
+
+
+def grow_box(box: Box, n: int, shape: tuple[int, int]) -> Box:
+    """``box`` grown by ``n`` cells on every side, clipped to an array of ``shape``."""
+    return max(box[0] - n, 0), min(box[1] + n, shape[0]), max(box[2] - n, 0), min(box[3] + n, shape[1])
+
+
+def shift_box(box: Box, dr: int, dc: int) -> Box:
+    """``box`` moved by (dr, dc) cells: from a window's coordinates to its array's, for one."""
+    return box[0] + dr, box[1] + dr, box[2] + dc, box[3] + dc
+
+
+def box_slices(box: Box) -> tuple[slice, slice]:
+    return slice(box[0], box[1]), slice(box[2], box[3])
 
 
 @dataclass
@@ -135,7 +150,8 @@ class InflatedMask:
     last call, with the same cells as a whole :func:`inflate` (tests/geometry/test_masks.py).
 
     ``mask`` and ``inflated``: the last mask (h, w) bool and its dilation by ``radius_cells``;
-    ``box``: a box (r0, r1, c0, c1) holding every True cell of ``mask`` (None: none)."""
+    ``box``: the bounding box (r0, r1, c0, c1) of the True cells of ``mask`` (None: none).
+    One instance can follow one map after another (a new episode's map is one large change)."""
 
     radius_cells: float
     mask: np.ndarray | None = field(default=None, repr=False)
@@ -147,20 +163,19 @@ class InflatedMask:
         mask = np.asarray(mask, dtype=bool)
         if self.mask is None or self.mask.shape != mask.shape:
             self.mask, self.inflated = mask.copy(), inflate(mask, self.radius_cells)
-            self.box = _changed_box(mask, np.zeros_like(mask))
-        elif (changed := _changed_box(mask, self.mask)) is not None:
+            self.box = bounding_box(mask)
+        elif (changed := bounding_box(mask != self.mask)) is not None:
             # Only cells within the radius of a changed cell can change, and their dilation
             # reads the mask within the radius of them: two radii around the change.
-            h, w = mask.shape
             r = int(math.floor(self.radius_cells)) if self.radius_cells > 0 else 0
-            r0, r1, c0, c1 = changed
-            inner = (max(r0 - r, 0), min(r1 + r, h), max(c0 - r, 0), min(c1 + r, w))
-            outer = (max(r0 - 2 * r, 0), min(r1 + 2 * r, h), max(c0 - 2 * r, 0), min(c1 + 2 * r, w))
-            grown = inflate(mask[outer[0] : outer[1], outer[2] : outer[3]], self.radius_cells)
+            inner, outer = grow_box(changed, r, mask.shape), grow_box(changed, 2 * r, mask.shape)
+            grown = inflate(mask[box_slices(outer)], self.radius_cells)
             self.inflated.flags.writeable = True
-            self.inflated[inner[0] : inner[1], inner[2] : inner[3]] = grown[
-                inner[0] - outer[0] : inner[1] - outer[0], inner[2] - outer[2] : inner[3] - outer[2]]
-            self.mask[r0:r1, c0:c1] = mask[r0:r1, c0:c1]
-            self.box = _union(self.box, changed)
+            self.inflated[box_slices(inner)] = grown[box_slices(shift_box(inner, -outer[0], -outer[2]))]
+            self.mask[box_slices(changed)] = mask[box_slices(changed)]
+            # True cells lie only in the old box and the change: look for the new box there.
+            around = box_union(self.box, changed)
+            inside = bounding_box(self.mask[box_slices(around)])
+            self.box = None if inside is None else shift_box(inside, around[0], around[2])
         self.inflated.flags.writeable = False
         return self.inflated

@@ -241,7 +241,7 @@ class GraphCache:
     def inflated(self, obstacle: np.ndarray, crop: Crop, radius_cells: float) -> np.ndarray:
         """``inflate(obstacle[crop.slices], radius_cells)``: the crop of the whole map's
         dilation, kept up to date step by step, when no obstacle lies outside the crop (none
-        can then reach into it); else computed on the crop."""
+        can then reach into it); else computed on the crop. Read-only, valid until the next call."""
         if self.obstacles is None or self.obstacles.radius_cells != radius_cells:
             self.obstacles = InflatedMask(radius_cells)
         whole = self.obstacles.update(obstacle)

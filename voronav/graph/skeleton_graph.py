@@ -166,29 +166,3 @@ def skeleton_graph(skeleton: np.ndarray) -> nx.MultiGraph:
                          for (u, v), a, b in zip(ends.tolist(), bounds[:-1].tolist(), bounds[1:].tolist()))
     return graph
 
-
-def skan_skeleton_graph(skeleton: np.ndarray) -> nx.MultiGraph:
-    """The same graph built with ``skan.Skeleton``: the reference :func:`skeleton_graph`
-    reproduces (tests/graph/test_skeleton_graph.py, benchmarks/rvg_bench.py). Needs skan,
-    a test dependency (``voronav[test]``)."""
-    from skan import Skeleton
-
-    graph = nx.MultiGraph()
-    pixels = np.argwhere(skeleton)
-    graph.graph["next_id"] = len(pixels)
-    if len(pixels) <= 1:  # skan needs at least one pair of touching pixels
-        graph.add_nodes_from((i, {"rc": (int(r), int(c))}) for i, (r, c) in enumerate(pixels))
-        return graph
-    skel = Skeleton(skeleton, keep_images=False)
-    coords = np.asarray(skel.coordinates, dtype=np.int64)
-    for pid in np.flatnonzero(skel.degrees == 0):
-        graph.add_node(int(pid), rc=(int(coords[pid, 0]), int(coords[pid, 1])))
-    indptr, indices = skel.paths.indptr, skel.paths.indices
-    for i in range(skel.n_paths):
-        ids = indices[indptr[i] : indptr[i + 1]]
-        u, v = int(ids[0]), int(ids[-1])
-        for n in (u, v):
-            if n not in graph:
-                graph.add_node(n, rc=(int(coords[n, 0]), int(coords[n, 1])))
-        add_path_edge(graph, u, v, coords[ids])
-    return graph

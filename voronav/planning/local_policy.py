@@ -53,13 +53,12 @@ import numpy.ma as ma
 import skfmm
 from scipy import ndimage
 
-from voronav.geometry.masks import disk_cells
+from voronav.geometry.masks import Box, bounding_box, box_union, disk_cells, grow_box, shift_box
 from voronav.geometry.pose import wrap_angle
 from voronav.planning.recovery import Recovery, RecoveryConfig
 from voronav.sim.actions import Action
 
 GridPose = tuple[float, float, float]  # (row, col) continuous cells, yaw radians
-Box = tuple[int, int, int, int]  # (r0, r1, c0, c1), half-open, map cells
 
 # 8-neighbourhood for following the FMM field downhill.
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -279,17 +278,15 @@ class LocalPolicy:
                 goal_box: Box) -> Box:
         """Bounding window: explored area (or obstacles), agent and goal, plus margin."""
         h, w = self.state.shape
-        box = _union((agent[0], agent[0] + 1, agent[1], agent[1] + 1), goal_box)
+        box = box_union((agent[0], agent[0] + 1, agent[1], agent[1] + 1), goal_box)
         if window is not None:
             rs, cs = (s.indices(n) for s, n in zip(window, (h, w)))
             if rs[1] > rs[0] and cs[1] > cs[0]:
-                box = _union(box, (rs[0], rs[1], cs[0], cs[1]))
+                box = box_union(box, (rs[0], rs[1], cs[0], cs[1]))
         else:
-            rows, cols = np.flatnonzero(np.any(obstacle, axis=1)), np.flatnonzero(np.any(obstacle, axis=0))
-            if rows.size:
-                box = _union(box, (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1))
+            box = box_union(box, bounding_box(obstacle))
         m = math.ceil(self.config.margin_m / self.config.cell_m) + 2  # +2: a free ring even with zero margin
-        return max(box[0] - m, 0), min(box[1] + m, h), max(box[2] - m, 0), min(box[3] + m, w)
+        return grow_box(box, m, (h, w))
 
     def _plan(self, obstacle, visited, goal_rc, goal_box, bounds, agent, straight_m, reach):
         """(field, box, start): the FMM arrival time (metres, inf where not reached) on the crop
@@ -357,8 +354,8 @@ class LocalPolicy:
 
     def _clearance(self, obstacle, box: Box, agent: tuple[int, int]) -> np.ndarray:
         """(h, w) metres from each cell of ``box`` to the nearest obstacle cell, the agent's
-        footprint excluded (its body fills it, so obstacles mapped there are noise); not to be
-        written (a view of the cache). Exact up to ``e`` cells, at least that or inf beyond:
+        footprint excluded (its body fills it, so obstacles mapped there are noise); read-only
+        (a view of the cache). Exact up to ``e`` cells, at least that or inf beyond:
         ``e`` is the radius plus the proximity and a cell more, so every threshold in
         :meth:`_traversible` (> 0, >= radius, full speed) answers the same there.
 
@@ -369,7 +366,7 @@ class LocalPolicy:
         h, w = st.shape
         r0, r1, c0, c1 = box
         e = math.ceil((self._radius_m + cfg.proximity_m) / cfg.cell_m) + 1
-        g0, g1, h0, h1 = grown = _grow(box, e, st.shape)
+        g0, g1, h0, h1 = grown = grow_box(box, e, st.shape)
         rows, cols = disk_cells(agent, self._radius_m / cfg.cell_m, grown)
         if obstacle[rows, cols].any():  # cleared for this call only: computed apart
             occupied = np.array(obstacle[g0:g1, h0:h1], bool)
@@ -382,16 +379,18 @@ class LocalPolicy:
         changed = seen != cache.obstacle[g0:g1, h0:h1]
         if changed.any():
             cache.obstacle[g0:g1, h0:h1] = seen
-            q0, q1, p0, p1 = _grow(_shift(_bbox(changed), g0, h0), e, st.shape)
+            q0, q1, p0, p1 = grow_box(shift_box(bounding_box(changed), g0, h0), e, st.shape)
             cache.valid[q0:q1, p0:p1] = False
         stale = ~cache.valid[r0:r1, c0:c1]
         if stale.any():
-            u0, u1, v0, v1 = todo = _shift(_bbox(stale), r0, c0)
-            s0, s1, t0, t1 = _grow(todo, e, st.shape)
+            u0, u1, v0, v1 = todo = shift_box(bounding_box(stale), r0, c0)
+            s0, s1, t0, t1 = grow_box(todo, e, st.shape)
             cache.clearance_m[u0:u1, v0:v1] = _clearance_m(cache.obstacle[s0:s1, t0:t1],
                                                            (u0 - s0, u1 - s0, v0 - t0, v1 - t0), cfg.cell_m)
             cache.valid[u0:u1, v0:v1] = True
-        return cache.clearance_m[r0:r1, c0:c1]
+        out = cache.clearance_m[r0:r1, c0:c1].view()
+        out.flags.writeable = False
+        return out
 
     def _zone(self, goal_rc: np.ndarray, goal_box: Box, box: Box, reach: float) -> tuple[np.ndarray, np.ndarray]:
         """(zone, goal) bool on ``box``: cells whose centre is within ``reach`` metres of a goal cell
@@ -516,19 +515,19 @@ class LocalPolicy:
         return float(values[0] - values[-1])
 
     def _steer(self, waypoint: tuple[int, int], agent_rc: tuple[float, float], yaw: float,
-               gain_m: Callable[[], float]) -> Action:
+               forward_gain: Callable[[], float]) -> Action:
         """Step forward when the heading error to the waypoint's centre is within half a turn, or,
         right after a forward step, within ``keep_forward_deg`` while the straight step stays on
         reached cells and gains at least ``forward_m * cos(keep_forward_deg)`` (so a goal between
         two headings costs a turn now and then, not every other step); else turn towards it.
         After ``oscillation_turns`` alternating turns keep turning the same way until aligned.
-        ``gain_m`` gives the forward gain (:meth:`_forward_gain`), asked only when it decides."""
+        ``forward_gain`` gives the forward gain in metres (:meth:`_forward_gain`), asked only when it decides."""
         cfg = self.config
         error = wrap_angle(math.atan2(waypoint[1] + 0.5 - agent_rc[1], waypoint[0] + 0.5 - agent_rc[0]) - yaw)
         keep = math.radians(cfg.keep_forward_deg)
         recent = self.recovery.state.actions
         keep_going = (bool(recent) and recent[-1] == Action.MOVE_FORWARD and abs(error) <= keep
-                      and gain_m() >= cfg.forward_m * math.cos(keep))
+                      and forward_gain() >= cfg.forward_m * math.cos(keep))
         if abs(error) <= math.radians(cfg.turn_deg) / 2 or keep_going:
             action = Action.MOVE_FORWARD
         else:
@@ -552,25 +551,6 @@ def _samples(stop: float, num: int) -> np.ndarray:
     out = np.linspace(0.0, stop, num)
     out.flags.writeable = False
     return out
-
-
-def _union(a: Box, b: Box) -> Box:
-    return min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3])
-
-
-def _grow(box: Box, n: int, shape: tuple[int, int]) -> Box:
-    """``box`` grown by ``n`` cells on every side, clipped to a map of ``shape``."""
-    return max(box[0] - n, 0), min(box[1] + n, shape[0]), max(box[2] - n, 0), min(box[3] + n, shape[1])
-
-
-def _shift(box: Box, dr: int, dc: int) -> Box:
-    return box[0] + dr, box[1] + dr, box[2] + dc, box[3] + dc
-
-
-def _bbox(mask: np.ndarray) -> Box:
-    """Bounding box of the True cells of a non-empty (h, w) bool mask."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
 
 
 def _clearance_m(occupied: np.ndarray, inner: Box, cell_m: float) -> np.ndarray:
