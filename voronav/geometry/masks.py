@@ -61,6 +61,13 @@ def dilate8(mask: np.ndarray) -> np.ndarray:
     return out
 
 
+def read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (the caller's own array stays writable)."""
+    a = a.view()
+    a.flags.writeable = False
+    return a
+
+
 def point_mask(shape: tuple[int, int], cell: tuple[int, int]) -> np.ndarray:
     """(H, W) bool mask of one cell."""
     mask = np.zeros(shape, bool)

@@ -37,7 +37,7 @@ import numpy as np
 
 from voronav.geometry.camera import CameraConfig, camera_axes, pixel_rays
 from voronav.geometry.grid import GridFrame
-from voronav.geometry.masks import collision_patch, disk_offsets
+from voronav.geometry.masks import box_slices, box_union, collision_patch, disk_offsets, grow_box, read_only
 from voronav.geometry.pose import Pose
 from voronav.mapping.config import MapConfig
 
@@ -78,12 +78,6 @@ def _saturating_add(counts: np.ndarray, add: np.ndarray) -> None:
         np.add(counts, add, out=counts, casting="unsafe")
     else:
         counts += np.minimum(add, _COUNT_MAX - counts.astype(np.int64)).astype(np.uint16)
-
-
-def _read_only(a: np.ndarray) -> np.ndarray:
-    a = a.view()
-    a.flags.writeable = False
-    return a
 
 
 @dataclass
@@ -323,11 +317,7 @@ class SemanticMap:
     def _touch(self, r0: int, r1: int, c0: int, c1: int) -> None:
         """Grow ``touched`` by a box just written (whoever writes the layers calls this)."""
         self._obstacles = None
-        if self.touched is None:
-            self.touched = (r0, r1, c0, c1)
-        else:
-            a0, a1, b0, b1 = self.touched
-            self.touched = (min(a0, r0), max(a1, r1), min(b0, c0), max(b1, c1))
+        self.touched = box_union(self.touched, (r0, r1, c0, c1))
 
     def _view(self, tilt: float) -> _ViewGeometry:
         """Ray geometry for ``tilt`` (cached: the agent uses a few discrete tilts)."""
@@ -396,16 +386,11 @@ class SemanticMap:
         and clipped to the map; empty slices before the first update."""
         if self.touched is None:
             return slice(0, 0), slice(0, 0)
-        r0, r1, c0, c1 = self.touched
-        m = margin_cells
-        return (
-            slice(max(r0 - m, 0), min(r1 + m, self.grid.rows)),
-            slice(max(c0 - m, 0), min(c1 + m, self.grid.cols)),
-        )
+        return box_slices(grow_box(self.touched, margin_cells, self.grid.shape))
 
     def explored_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the explored cells, or of ``window``."""
-        return _read_only(self.explored[window or np.s_[:, :]])
+        return read_only(self.explored[window or np.s_[:, :]])
 
     def obstacle_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool: cells with at least ``obstacle_threshold`` obstacle points or a
@@ -416,12 +401,12 @@ class SemanticMap:
             out = np.zeros(self.explored.shape, bool)
             box = self.explored_bbox()  # nothing lies outside the written box: compute only that
             out[box] = self.obstacle_mask(box)
-            self._obstacles = _read_only(out)
+            self._obstacles = read_only(out)
         return self._obstacles
 
     def wall_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the cells with obstacle points at least ``wall_min_m`` high, or of ``window``."""
-        return _read_only(self.walls[window or np.s_[:, :]])
+        return read_only(self.walls[window or np.s_[:, :]])
 
     def free_space(self, window: Window | None = None) -> np.ndarray:
         """(M, M) bool: explored and not obstacle (or ``window`` of it), the area the RVG is built on."""
@@ -429,11 +414,11 @@ class SemanticMap:
 
     def visited_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the cells the agent's trajectory covered, or of ``window``."""
-        return _read_only(self.visited[window or np.s_[:, :]])
+        return read_only(self.visited[window or np.s_[:, :]])
 
     def trail_mask(self, window: Window | None = None) -> np.ndarray:
         """Read-only (M, M) bool view of the cells the agent's centre passed through, or of ``window``."""
-        return _read_only(self.trail[window or np.s_[:, :]])
+        return read_only(self.trail[window or np.s_[:, :]])
 
     def category_index(self, name: str) -> int:
         """Channel index of a category name; KeyError lists the map's categories."""

@@ -53,7 +53,7 @@ import numpy.ma as ma
 import skfmm
 from scipy import ndimage
 
-from voronav.geometry.masks import Box, bounding_box, box_union, disk_cells, grow_box, shift_box
+from voronav.geometry.masks import Box, bounding_box, box_slices, box_union, disk_cells, grow_box, read_only, shift_box
 from voronav.geometry.pose import wrap_angle
 from voronav.planning.recovery import Recovery, RecoveryConfig
 from voronav.sim.actions import Action
@@ -371,7 +371,7 @@ class LocalPolicy:
         if obstacle[rows, cols].any():  # cleared for this call only: computed apart
             occupied = np.array(obstacle[g0:g1, h0:h1], bool)
             occupied[rows - g0, cols - h0] = False
-            return _clearance_m(occupied, (r0 - g0, r1 - g0, c0 - h0, c1 - h0), cfg.cell_m)
+            return _clearance_m(occupied, shift_box(box, -g0, -h0), cfg.cell_m)
         cache = st.clearance
         if cache is None or cache.reach_cells != e:
             cache = st.clearance = ClearanceCache(e, np.zeros((h, w), bool), np.zeros((h, w), bool), np.empty((h, w)))
@@ -383,14 +383,12 @@ class LocalPolicy:
             cache.valid[q0:q1, p0:p1] = False
         stale = ~cache.valid[r0:r1, c0:c1]
         if stale.any():
-            u0, u1, v0, v1 = todo = shift_box(bounding_box(stale), r0, c0)
-            s0, s1, t0, t1 = grow_box(todo, e, st.shape)
-            cache.clearance_m[u0:u1, v0:v1] = _clearance_m(cache.obstacle[s0:s1, t0:t1],
-                                                           (u0 - s0, u1 - s0, v0 - t0, v1 - t0), cfg.cell_m)
-            cache.valid[u0:u1, v0:v1] = True
-        out = cache.clearance_m[r0:r1, c0:c1].view()
-        out.flags.writeable = False
-        return out
+            todo = shift_box(bounding_box(stale), r0, c0)
+            around = grow_box(todo, e, st.shape)
+            cache.clearance_m[box_slices(todo)] = _clearance_m(cache.obstacle[box_slices(around)],
+                                                               shift_box(todo, -around[0], -around[2]), cfg.cell_m)
+            cache.valid[box_slices(todo)] = True
+        return read_only(cache.clearance_m[r0:r1, c0:c1])
 
     def _zone(self, goal_rc: np.ndarray, goal_box: Box, box: Box, reach: float) -> tuple[np.ndarray, np.ndarray]:
         """(zone, goal) bool on ``box``: cells whose centre is within ``reach`` metres of a goal cell

@@ -25,7 +25,7 @@ import numpy as np
 from scipy import ndimage
 
 from voronav.geometry.camera import CameraConfig
-from voronav.geometry.masks import EIGHT, disk_mask, inflate
+from voronav.geometry.masks import EIGHT, bounding_box, box_slices, disk_mask, grow_box, inflate
 from voronav.geometry.pose import Pose
 from voronav.mapping.config import MapConfig
 from voronav.mapping.semantic_map import SemanticMap
@@ -323,13 +323,11 @@ class Navigator:
         if finished.cell is not None:
             m.failed |= disk_mask(m.failed.shape, finished.cell, radius)
             return
-        rows, cols = np.nonzero(finished.mask)
-        if rows.size == 0:
+        box = bounding_box(finished.mask)
+        if box is None:
             return
-        pad = int(math.ceil(radius)) + 1
-        r0, r1 = max(rows.min() - pad, 0), min(rows.max() + pad + 1, m.failed.shape[0])
-        c0, c1 = max(cols.min() - pad, 0), min(cols.max() + pad + 1, m.failed.shape[1])
-        m.failed[r0:r1, c0:c1] |= inflate(finished.mask[r0:r1, c0:c1], radius)
+        window = box_slices(grow_box(box, int(math.ceil(radius)) + 1, m.failed.shape))
+        m.failed[window] |= inflate(finished.mask[window], radius)
 
     def _looked_around_near(self, pose: Pose, last_only: bool = False) -> bool:
         """Whether the agent already turned a full circle within ``revisit_radius_m`` of here
@@ -363,13 +361,12 @@ class Navigator:
         rows, cols = np.nonzero(found)
         rows, cols = rows + box[0].start, cols + box[1].start
         pad = int(math.ceil(self.config.stop_distance_m / cell_m)) + 2
-        h, w = m.map.grid.shape
-        r0, c0 = max(rows.min() - pad, 0), max(cols.min() - pad, 0)
-        window = np.s_[r0:min(rows.max() + pad + 1, h), c0:min(cols.max() + pad + 1, w)]
-        seeds = np.zeros((window[0].stop - r0, window[1].stop - c0), bool)
+        r0, r1, c0, c1 = grow_box((rows.min(), rows.max() + 1, cols.min(), cols.max() + 1), pad, m.map.grid.shape)
+        window = box_slices((r0, r1, c0, c1))
+        seeds = np.zeros((r1 - r0, c1 - c0), bool)
         seeds[rows - r0, cols - c0] = True
         distance = fmm_distance(seeds, seeds | ~m.map.wall_mask(window), cell_m)
-        mask = np.zeros((h, w), bool)
+        mask = np.zeros(m.map.grid.shape, bool)
         mask[window] = distance <= self.config.stop_distance_m
         return Subgoal(mask, "target", reason="target on the map")
 
