@@ -122,6 +122,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"Success {100 * r['success']:.1f}")
         print(f"  identical results across runs: {report['identical_results']}; load average before "
               f"{report['load_average']['before']}, after {report['load_average']['after']}")
+    if not report["identical_results"]:  # worker counts must not change what the episodes give
+        print("eval_throughput: the runs gave different results", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -11,3 +11,14 @@ def test_bench_reports_every_stage_and_whole_episodes():
         assert result[key] > 0, key
     assert result["frame"] == "64x48" and result["stage_steps"] >= 1
     assert result["episode_identical"] and 1 <= result["episode_steps"] <= 15
+
+
+def test_bench_command_fails_when_the_cheap_frames_change_the_episode(monkeypatch, capsys):
+    import voronav.bench
+    from voronav.cli import main
+
+    monkeypatch.setattr(voronav.bench, "run_bench", lambda *a, **k: {"episode_s": 1.0, "episode_identical": False})
+    assert main(["bench", "--json"]) == 1
+    assert "episode_identical false" in capsys.readouterr().err
+    monkeypatch.setattr(voronav.bench, "run_bench", lambda *a, **k: {"episode_s": 1.0, "episode_identical": True})
+    assert main(["bench", "--json"]) == 0

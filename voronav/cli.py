@@ -98,6 +98,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     else:
         for key, value in result.items():
             print(f"{key:>20}: {value}")
+    if result.get("episode_identical") is False:  # the cheap frames changed the episode: a bug, not a timing
+        print("voronav bench: the episode with env.full_frames=true differs from the one without "
+              "(episode_identical false)", file=sys.stderr)
+        return 1
     return 0
 
 
