@@ -165,3 +165,39 @@ def test_ground_truth_labels_of_a_lazy_frame_equal_the_full_frames(house_and_epi
         full, *_ = full_env.step(TURN_RIGHT)
     frames_at(lazy, PixelGrid(2))  # two grids cast: the whole-frame lookup
     np.testing.assert_array_equal(detector.labels(lazy), detector._lut[np.asarray(lazy["semantic"])])
+
+
+def test_lazy_frames_reuse_arrays_only_once_nothing_refers_to_them(house_and_episode):
+    """Partly cast frames are written into recycled arrays, but never into those of an
+    observation, array or view somebody still holds; a recycled frame widened by frames_at
+    holds zeros again outside the grid."""
+    house, episode = house_and_episode
+    lazy_env = ObjectNavEnv(house, SMALL, pixels=[PixelGrid(4, 2)])
+    full_env = ObjectNavEnv(house, SMALL)
+    obs, _ = lazy_env.reset(options={"episode": episode})
+    full_env.reset(options={"episode": episode})
+    grid = np.zeros((48, 64), bool)
+    grid[2::4, 2::4] = True
+    held_obs = obs  # an observation, and below a view of another's frame
+    expected_obs = {name: np.array(obs[name]) for name in ("depth", "semantic", "instance", "rgb")}
+    obs, *_ = lazy_env.step(TURN_RIGHT)
+    full, *_ = full_env.step(TURN_RIGHT)
+    frames_at(obs)
+    expected_view = np.array(obs["depth"][10:20])
+    held_view = obs["depth"][10:20]
+    del obs  # only the view keeps that frame now
+    seen = set()
+    for action in (TURN_RIGHT, MOVE_FORWARD, TURN_LEFT, TURN_LEFT, TURN_RIGHT):
+        obs, *_ = lazy_env.step(action)
+        full, *_ = full_env.step(action)
+        seen.add(id(obs["semantic"]))
+        for name in ("depth", "semantic", "instance"):
+            np.testing.assert_array_equal(obs[name][grid], full[name][grid], err_msg=name)
+            assert not obs[name][~grid].any(), name
+        assert not obs["rgb"].any()
+        if action == MOVE_FORWARD:
+            frames_at(obs)  # every pixel and rgb: once recycled, this frame must be cleared
+    assert lazy_env.frames.reused >= 3 and len(seen) < 5  # the arrays recur
+    for name, want in expected_obs.items():
+        np.testing.assert_array_equal(held_obs[name], want, err_msg=name)
+    np.testing.assert_array_equal(held_view, expected_view)

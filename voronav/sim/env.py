@@ -18,6 +18,10 @@ pose, so they equal a full frame's; rgb, read only as a whole image, comes with 
 frame. ``EnvConfig.full_frames`` (or no ``pixels``) casts every pixel of every frame, rgb
 included, instead; the results do not change.
 
+Such partly cast frames are written into arrays the env keeps and reuses once nothing
+outside it refers to them any more (no observation, array or view of theirs is held, see
+:class:`FramePool`): a fresh 640x480 frame set costs more in page faults than its rays.
+
 Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 LookUp,
 5 LookDown. Another backend (Habitat) can implement the same reset/step contract.
 """
@@ -25,6 +29,7 @@ Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 Loo
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -91,6 +96,64 @@ class EpisodeState:
     collided: bool = False
 
 
+@dataclass(eq=False)
+class FrameBuffer:
+    """The (H, W) arrays of one partly cast frame and the grids cast into them so far (the
+    other pixels hold 0)."""
+
+    frame: Frame
+    grids: frozenset[PixelGrid] = frozenset()
+
+
+class FramePool:
+    """Frame arrays of partly cast frames, handed out again once unused (:meth:`take`).
+
+    A buffer is unused when only the pool refers to it and to its frame and arrays: no
+    observation holds it, and no array or view of its arrays is kept anywhere (a view refers
+    to its base array). CPython frees an object when its reference count drops to 0, so a
+    count as low as that of a buffer nobody else has seen (measured once, at start) means
+    nothing else can see the arrays; other interpreters get new arrays for every frame.
+    ``size`` buffers are kept; when all are in use a new one replaces the oldest.
+    """
+
+    def __init__(self, height: int, width: int, size: int = 3):
+        self.height, self.width, self.size = height, width, size
+        self.buffers: list[FrameBuffer] = []
+        self.reused = 0  # frames written into reused arrays (for tests and profiling)
+        counting = sys.implementation.name == "cpython" and hasattr(sys, "getrefcount")
+        self._unused = _reference_counts([self._new(frozenset())])[0] if counting else None
+
+    def take(self, grids: frozenset[PixelGrid]) -> FrameBuffer:
+        """A buffer whose arrays are 0 outside ``grids``, which it is then marked to hold."""
+        if self._unused is not None:
+            for buffer, counts in zip(self.buffers, _reference_counts(self.buffers)):
+                if counts == self._unused:
+                    if buffer.grids - grids:  # more was cast into it than will be now: clear it
+                        for array in _arrays(buffer.frame):
+                            array.fill(0)
+                    buffer.grids = grids
+                    self.reused += 1
+                    return buffer
+        buffer = self._new(grids)
+        if self._unused is not None:
+            self.buffers = self.buffers[len(self.buffers) + 1 - self.size:] + [buffer]
+        return buffer
+
+    def _new(self, grids: frozenset[PixelGrid]) -> FrameBuffer:
+        h, w = self.height, self.width
+        return FrameBuffer(Frame(rgb=np.zeros((h, w, 3), np.uint8), depth=np.zeros((h, w), np.float32),
+                                 semantic=np.zeros((h, w), np.int32), instance=np.zeros((h, w), np.int32)), grids)
+
+
+def _arrays(frame: Frame) -> tuple[np.ndarray, ...]:
+    return frame.rgb, frame.depth, frame.semantic, frame.instance
+
+
+def _reference_counts(buffers: list[FrameBuffer]) -> list[tuple[int, ...]]:
+    """Per buffer of ``buffers``: the reference counts of it, its frame and its four arrays."""
+    return [(sys.getrefcount(b), sys.getrefcount(b.frame), *map(sys.getrefcount, _arrays(b.frame))) for b in buffers]
+
+
 class Observation(dict):
     """An observation of :class:`ObjectNavEnv`: a dict with the names of the module doc whose
     frames may hold only some of their pixels so far, those of the grids in ``cast_grids``.
@@ -99,17 +162,21 @@ class Observation(dict):
     pose, also steps later, into the same arrays; pixels already cast never change.
     """
 
-    def __init__(self, values: dict, env: ObjectNavEnv, pose: Pose, frame: Frame, cast: frozenset[PixelGrid]):
+    def __init__(self, values: dict, env: ObjectNavEnv, pose: Pose, buffer: FrameBuffer):
         super().__init__(values)
-        self._env, self._pose, self._frame = env, pose, frame
-        self.cast_grids = cast
+        self._env, self._pose, self._buffer = env, pose, buffer
+
+    @property
+    def cast_grids(self) -> frozenset[PixelGrid]:
+        return self._buffer.grids
 
     def cast(self, grid: PixelGrid) -> Observation:
         """This observation, with the pixels of ``grid`` cast in its frames (every pixel: rgb too)."""
-        if grid not in self.cast_grids and EVERY_PIXEL not in self.cast_grids:
-            rays = self._env._missing_rays(self.cast_grids, frozenset({grid}))
-            self._env.renderer.fill(self._frame, self._pose, rays)
-            self.cast_grids = frozenset({EVERY_PIXEL}) if grid == EVERY_PIXEL else self.cast_grids | {grid}
+        b = self._buffer
+        if grid not in b.grids and EVERY_PIXEL not in b.grids:
+            rays = self._env._missing_rays(b.grids, frozenset({grid}))
+            self._env.renderer.fill(b.frame, self._pose, rays)
+            b.grids = frozenset({EVERY_PIXEL}) if grid == EVERY_PIXEL else b.grids | {grid}
         return self
 
 
@@ -169,6 +236,7 @@ class ObjectNavEnv(gymnasium.Env):
         self.pixels = frozenset({EVERY_PIXEL} if self.config.full_frames or pixels is None else pixels)
         self._rays: dict[tuple[frozenset[PixelGrid], frozenset[PixelGrid]], RaySet] = {}
         self._observation: Observation | None = None
+        self.frames = FramePool(h, w)
 
     # -- gymnasium API ---------------------------------------------------------------------
 
@@ -249,7 +317,13 @@ class ObjectNavEnv(gymnasium.Env):
 
     def _observe(self) -> Observation:
         s = self.state
-        frame = self.renderer.render(s.pose, self._missing_rays(frozenset(), self.pixels))
+        rays = self._missing_rays(frozenset(), self.pixels)
+        if EVERY_PIXEL in self.pixels:
+            buffer = FrameBuffer(self.renderer.render(s.pose, rays), self.pixels)
+        else:
+            buffer = self.frames.take(self.pixels)
+            self.renderer.fill(buffer.frame, s.pose, rays)
+        frame = buffer.frame
         dx, dz = s.pose.x - s.start.x, s.pose.z - s.start.z
         fx, fz = s.start.forward
         forward = dx * fx + dz * fz
@@ -263,7 +337,7 @@ class ObjectNavEnv(gymnasium.Env):
             "compass": np.array([-wrap_angle(s.pose.yaw - s.start.yaw)], dtype=np.float32),
             "objectgoal": np.array([GOAL_TASK_IDS[s.episode.object_category]], dtype=np.int64),
             "pose": np.array([s.pose.x, s.pose.z, s.pose.yaw, s.pose.tilt], dtype=np.float32),
-        }, self, s.pose, frame, self.pixels)
+        }, self, s.pose, buffer)
         return self._observation
 
     def _info(self) -> dict:
