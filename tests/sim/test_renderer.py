@@ -246,6 +246,21 @@ def test_pixel_grid_index_and_validation():
             PixelGrid(stride, offset)
 
 
+@pytest.mark.parametrize("grid", [PixelGrid(4, 2), PixelGrid(3), PixelGrid(5, 4)])
+def test_a_grids_rays_are_written_as_a_block_with_the_scattered_values(grid):
+    renderer, pose = furnished_room(), Pose(0.2, 0.1, 0.3)
+    rays = renderer.rays(grid.index(48, 64))
+    assert rays.lattice is not None
+    np.testing.assert_array_equal(np.arange(48 * 64).reshape(48, 64)[rays.lattice].ravel(), grid.index(48, 64))
+    part = renderer.render(pose, rays)
+    index = np.append(grid.index(48, 64), 48 * 64 - 1)  # one more pixel: no grid, scattered
+    assert renderer.rays(index).lattice is None and renderer.rays(grid.index(48, 64)[::-1]).lattice is None
+    other = renderer.render(pose, renderer.rays(index))
+    for name in ("depth", "semantic", "instance"):
+        np.testing.assert_array_equal(getattr(part, name).ravel()[index[:-1]], getattr(other, name).ravel()[index[:-1]])
+        assert not np.delete(getattr(part, name).ravel(), index[:-1]).any(), name
+
+
 @pytest.mark.parametrize("pose", [Pose(0.2, 0.1, 0.0), Pose(-0.5, 0.4, -0.2, tilt=math.radians(-30))])
 def test_casting_some_pixels_gives_the_full_frames_values_there(pose):
     renderer = furnished_room()

@@ -154,21 +154,23 @@ class SemanticMap:
         depth = np.asarray(depth)
         if depth.shape != (cam.height, cam.width):
             raise ValueError(f"depth has shape {depth.shape}, the camera expects {(cam.height, cam.width)}")
+        k = cfg.downscale
+        lab = None
         if labels is not None:
             labels = np.asarray(labels)
             if labels.shape != depth.shape or not np.issubdtype(labels.dtype, np.integer):
                 raise ValueError(
                     f"labels must be an integer image of shape {depth.shape}, got {labels.dtype} {labels.shape}"
                 )
-            if labels.size and labels.max() >= len(cfg.categories):
+            lab = labels[k // 2 :: k, k // 2 :: k].ravel()  # only the pixels read are checked
+            if lab.size and lab.max() >= len(cfg.categories):
                 raise ValueError(
-                    f"labels holds category index {labels.max()}, the map has {len(cfg.categories)} categories"
+                    f"labels holds category index {lab.max()}, the map has {len(cfg.categories)} categories"
                 )
         if not all(math.isfinite(v) for v in (pose.x, pose.z, pose.yaw, pose.tilt)):
             raise ValueError(f"pose must be finite, got {pose}")
 
         view = self._view(pose.tilt)
-        k = cfg.downscale
         d = depth[k // 2 :: k, k // 2 :: k].astype(np.float32).ravel()
         with np.errstate(invalid="ignore"):
             valid = (d >= cam.min_depth_m) & (d <= cam.max_depth_m)  # NaN fails both
@@ -183,8 +185,7 @@ class SemanticMap:
         tall = ~hit_floor & (hit_height >= cfg.wall_min_m)
         if tall.any():
             self._mark(self.walls, rowf[tall].astype(np.int64), colf[tall].astype(np.int64))
-        if labels is not None:
-            lab = labels[k // 2 :: k, k // 2 :: k].ravel()
+        if lab is not None:
             px = np.flatnonzero(valid & (lab >= 0))
             self._add_categories(*self._cells(view, pose, px, d[px]), lab[px])
         self._carve(view, pose, hits, hit_depth, hit_floor, valid)

@@ -100,9 +100,13 @@ class RaySet:
         row-major order.
     """
 
-    def __init__(self, pixels: np.ndarray | None, u: np.ndarray, v: np.ndarray, inv_len: np.ndarray):
+    def __init__(self, pixels: np.ndarray | None, u: np.ndarray, v: np.ndarray, inv_len: np.ndarray,
+                 lattice: tuple[slice, slice] | None = None):
         n = len(u)
         self.pixels = pixels
+        # (rows, cols) slices when the pixels are exactly those of a regular grid of the frame,
+        # in raster order (a PixelGrid's): written as a strided block, not scattered
+        self.lattice = lattice
         self.u, self.v = u, v  # (n,) float32 camera-frame x (right) and y (down) of the rays (z = 1)
         self.inv_len = inv_len  # (n,) float32 1 / |ray|
         # Every ray starts at the camera: an (n, 3) view of one point (stride 0) instead of
@@ -170,7 +174,8 @@ class Renderer:
         if pixels is None:
             return self._every_pixel
         pixels = np.asarray(pixels, dtype=np.int64)
-        return RaySet(pixels, self._ray_u[pixels], self._ray_v[pixels], self._inv_ray_len[pixels])
+        return RaySet(pixels, self._ray_u[pixels], self._ray_v[pixels], self._inv_ray_len[pixels],
+                      _lattice(pixels, self.camera.width))
 
     def render(self, pose: Pose, rays: RaySet | None = None) -> Frame:
         """Render the view from ``pose``; see :class:`Frame` for the arrays returned. With
@@ -192,6 +197,12 @@ class Renderer:
         if len(rays) == 0:
             return
         hits = self._cast(pose, rays)
+        if rays.lattice is not None:
+            block = frame.depth[rays.lattice].shape
+            frame.depth[rays.lattice] = hits.depth.reshape(block)
+            frame.semantic[rays.lattice] = hits.semantic.reshape(block)
+            frame.instance[rays.lattice] = hits.instance.reshape(block)
+            return
         index = slice(None) if rays.pixels is None else rays.pixels
         if hits.rgb is not None:
             frame.rgb.reshape(-1, 3)[index] = hits.rgb
@@ -238,6 +249,25 @@ class Renderer:
         index += np.take(self._colour_id, prim) * np.int32(self.shading.levels)
         rgb = np.take(self._shade_lut, index).view(np.uint8).reshape(-1, 4)[:, :3]
         return Frame(rgb=np.ascontiguousarray(rgb), depth=depth, semantic=semantic, instance=instance)
+
+
+def _lattice(pixels: np.ndarray, width: int) -> tuple[slice, slice] | None:
+    """(rows, cols) slices whose block holds exactly the flat pixel indices ``pixels``, in
+    their order, or None when they are no regular grid."""
+    if pixels.size == 0:
+        return None
+    rows, cols = np.unique(pixels // width), np.unique(pixels % width)
+
+    def steps(values: np.ndarray) -> slice | None:
+        step = int(values[1] - values[0]) if len(values) > 1 else 1
+        if not np.array_equal(values, values[0] + step * np.arange(len(values))):
+            return None
+        return slice(int(values[0]), int(values[-1]) + 1, step)
+
+    r, c = steps(rows), steps(cols)
+    if r is None or c is None or not np.array_equal(pixels, (rows[:, None] * width + cols[None, :]).ravel()):
+        return None
+    return r, c
 
 
 def median_render_ms(
