@@ -184,3 +184,38 @@ def test_graph_cache_gives_the_extraction_without_it_over_growing_maps_and_episo
             for a, b in zip(with_cache.edges, alone.edges):
                 assert (a.u, a.v, a.length_m) == (b.u, b.v, b.length_m) and np.array_equal(a.path, b.path)
     assert not fallbacks
+
+
+def test_graph_cache_reuses_free_space_only_while_the_agent_stands_in_it(monkeypatch):
+    """On an unchanged map the cache keeps the cleaned free space while the agent walks in
+    it (each RVG equal to one extracted without the cache, the agent placed where it
+    stands); an agent outside it (snapped onto it) or a changed map cleans the map again."""
+    import voronav.graph.rvg as rvg_module
+    from voronav.graph.rvg import GraphCache
+
+    cleanings = []
+    clean = rvg_module.free_space
+    monkeypatch.setattr(rvg_module, "free_space", lambda *a: cleanings.append(a[2]) or clean(*a))
+    occ, agent = house_map(seed=2)
+    explored, obstacle = masks(occ)
+    first = extract_rvg(explored, obstacle, agent, CFG)
+    inside = np.argwhere(first.free) + np.array(first.origin)
+    outside = np.argwhere(obstacle)
+    near = outside[np.argmin(np.hypot(*(outside - np.array(agent)).T))]  # an obstacle cell next to free space
+    spots = [agent, tuple(inside[0]), tuple(inside[-1]), tuple(near), agent]
+    cache = GraphCache()
+    cached_cleanings = []
+    for spot in spots:
+        before = len(cleanings)
+        with_cache = extract_rvg(explored, obstacle, spot, CFG, cache)
+        cached_cleanings.append(len(cleanings) > before)
+        alone = extract_rvg(explored, obstacle, spot, CFG)
+        assert with_cache.nodes == alone.nodes and with_cache.neighbors == alone.neighbors
+        assert with_cache.agent_rc == alone.agent_rc and np.array_equal(with_cache.free, alone.free)
+    assert cached_cleanings == [True, False, False, True, False]
+    assert with_cache.agent_rc == tuple(agent)
+    changed = obstacle.copy()
+    changed[tuple(inside[len(inside) // 2])] = True
+    before = len(cleanings)
+    extract_rvg(explored, changed, agent, CFG, cache)
+    assert len(cleanings) == before + 1

@@ -27,7 +27,7 @@ import numpy as np
 from voronav.geometry.masks import InflatedMask, inflate
 from voronav.graph.clearance import Surroundings
 from voronav.graph.config import RVGConfig
-from voronav.graph.free_space import Crop, explored_crop, free_space
+from voronav.graph.free_space import Crop, FreeSpace, explored_crop, free_space
 from voronav.graph.paths import shortest_paths
 from voronav.graph.reduce import reduce_graph
 from voronav.graph.roles import agent_node, exploratory_nodes, near_frontier, node_role
@@ -211,7 +211,9 @@ def _reduced_graph(free: np.ndarray, frontier: np.ndarray, work: RVGConfig) -> t
 @dataclass
 class GraphCache:
     """What consecutive extractions from one growing map share. The obstacles grown by the
-    agent radius, redone only where they changed (``obstacles``). The reduced graph of the
+    agent radius, redone only where they changed (``obstacles``). The cleaned free space of
+    the last extraction (``space``), kept while the work-grid map stays the same and the
+    agent walks in it (:meth:`free_space`). The reduced graph of the
     last extraction and what it was built from (work-grid free space, frontier, crop
     origin, settings): consecutive extractions often clean the map to the same free space
     (the agent moved through space that was already mapped, or what it saw changed nothing
@@ -219,6 +221,8 @@ class GraphCache:
     The graph is never modified after it is built."""
 
     obstacles: InflatedMask | None = None
+    space_inputs: tuple | None = None  # (origin, work explored, work obstacle, settings) of ``space``
+    space: FreeSpace | None = None
     origin: tuple[int, int] | None = None
     free: np.ndarray | None = None
     frontier: np.ndarray | None = None
@@ -227,11 +231,28 @@ class GraphCache:
     graph: nx.MultiGraph | None = None
     hits: int = 0  # extractions that reused the graph (for profiling and tests)
 
+    def free_space(self, origin: tuple[int, int], explored: np.ndarray, obstacle: np.ndarray,
+                   agent_rc: tuple[int, int], work: RVGConfig) -> FreeSpace:
+        """``free_space(explored, obstacle, agent_rc, work)``, reused when the work-grid masks,
+        the crop origin and the settings are those of the last call and the agent stands in
+        its free space: the cleaning keeps the component under the agent, the same one, and
+        places the agent where it stands."""
+        last, inputs = self.space, self.space_inputs
+        r, c = agent_rc
+        if (last is not None and last.agent_rc is not None and inputs[0] == origin and inputs[3] == work
+                and 0 <= r < last.free.shape[0] and 0 <= c < last.free.shape[1] and last.free[r, c]
+                and np.array_equal(explored, inputs[1]) and np.array_equal(obstacle, inputs[2])):
+            return FreeSpace(last.free, last.frontier, (r, c))
+        self.space = free_space(explored, obstacle, agent_rc, work)
+        self.space_inputs = (origin, explored.copy(), obstacle.copy(), work)  # copies: coarsen may return views
+        return self.space
+
     def reduced_graph(self, origin: tuple[int, int], free: np.ndarray, frontier: np.ndarray,
                       work: RVGConfig) -> tuple[np.ndarray, nx.MultiGraph]:
         """``_reduced_graph(free, frontier, work)``, reused when all its inputs are unchanged."""
         if (self.graph is not None and origin == self.origin and work == self.config
-                and np.array_equal(free, self.free) and np.array_equal(frontier, self.frontier)):
+                and (free is self.free or np.array_equal(free, self.free))
+                and (frontier is self.frontier or np.array_equal(frontier, self.frontier))):
             self.hits += 1
             return self.skeleton, self.graph
         self.skeleton, self.graph = _reduced_graph(free, frontier, work)
@@ -275,7 +296,8 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
     ob = inflate(obstacle[crop.slices], radius) if cache is None else cache.inflated(obstacle, crop, radius)
     ex, ob = coarsen(explored[crop.slices], ob, f)
     local_agent = ((agent_rc[0] - crop.row0) // f, (agent_rc[1] - crop.col0) // f)
-    space = free_space(ex, ob, local_agent, work)
+    space = free_space(ex, ob, local_agent, work) if cache is None else cache.free_space(
+        (crop.row0, crop.col0), ex, ob, local_agent, work)
     if space.agent_rc is None:
         return _empty(shape, crop, config.cell_m, f, space.free)
     if cache is None:
