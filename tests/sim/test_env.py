@@ -167,7 +167,7 @@ def test_ground_truth_labels_of_a_lazy_frame_equal_the_full_frames(house_and_epi
     np.testing.assert_array_equal(detector.labels(lazy), detector._lut[np.asarray(lazy["semantic"])])
 
 
-def test_lazy_frames_reuse_arrays_only_once_nothing_refers_to_them(house_and_episode):
+def test_lazy_frames_reuse_arrays_only_once_nothing_refers_to_them(house_and_episode, monkeypatch):
     """Partly cast frames are written into recycled arrays, but never into those of an
     observation, array or view somebody still holds; a recycled frame widened by frames_at
     holds zeros again outside the grid."""
@@ -198,6 +198,21 @@ def test_lazy_frames_reuse_arrays_only_once_nothing_refers_to_them(house_and_epi
         if action == MOVE_FORWARD:
             frames_at(obs)  # every pixel and rgb: once recycled, this frame must be cleared
     assert lazy_env.frames.reused >= 3 and len(seen) < 5  # the arrays recur
+    with pytest.raises(ValueError, match="read-only"):  # no reader's writes can reach a later frame
+        obs["semantic"][0, 0] = 1
+    # A cast beyond the grid that stopped half way still gets its frame cleared before reuse.
+    renderer = lazy_env.renderer
+    def interrupted(frame, pose, rays):
+        frame.rgb[...] = 9
+        raise KeyboardInterrupt
+    monkeypatch.setattr(renderer, "fill", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        frames_at(obs)
+    monkeypatch.undo()
+    del obs
+    for _ in range(3):
+        obs, *_ = lazy_env.step(TURN_RIGHT)
+        assert not obs["rgb"].any()
     for name, want in expected_obs.items():
         np.testing.assert_array_equal(held_obs[name], want, err_msg=name)
     np.testing.assert_array_equal(held_view, expected_view)

@@ -255,6 +255,7 @@ def test_a_grids_rays_are_written_as_a_block_with_the_scattered_values(grid):
     part = renderer.render(pose, rays)
     index = np.append(grid.index(48, 64), 48 * 64 - 1)  # one more pixel: no grid, scattered
     assert renderer.rays(index).lattice is None and renderer.rays(grid.index(48, 64)[::-1]).lattice is None
+    assert renderer.rays(np.array([-1])).lattice is None  # negative indices count from the end: scattered
     other = renderer.render(pose, renderer.rays(index))
     for name in ("depth", "semantic", "instance"):
         np.testing.assert_array_equal(getattr(part, name).ravel()[index[:-1]], getattr(other, name).ravel()[index[:-1]])

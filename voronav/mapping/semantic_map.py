@@ -148,7 +148,8 @@ class SemanticMap:
             outside [min_depth_m, max_depth_m] are invalid.
         pose : agent pose in the world frame (x, z metres; yaw, tilt radians).
         labels : optional (H, W) integer label image of map category indices
-            (``config.categories`` order), -1 (any negative) = no category.
+            (``config.categories`` order), -1 (any negative) = no category; read (and
+            checked) only at the pixels the map keeps (``downscale``).
         """
         cam, cfg = self.camera, self.config
         depth = np.asarray(depth)

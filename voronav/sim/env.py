@@ -21,6 +21,7 @@ included, instead; the results do not change.
 Such partly cast frames are written into arrays the env keeps and reuses once nothing
 outside it refers to them any more (no observation, array or view of theirs is held, see
 :class:`FramePool`): a fresh 640x480 frame set costs more in page faults than its rays.
+The frames of every observation are read-only arrays (copy one to change it).
 
 Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 LookUp,
 5 LookDown. Another backend (Habitat) can implement the same reset/step contract.
@@ -98,11 +99,22 @@ class EpisodeState:
 
 @dataclass(eq=False)
 class FrameBuffer:
-    """The (H, W) arrays of one partly cast frame and the grids cast into them so far (the
-    other pixels hold 0)."""
+    """The (H, W) arrays of one frame, read-only while an observation hands them out; the
+    grids cast into them so far (the other pixels hold 0); and whether a cast beyond the
+    env's per-step grids was begun (``widened``: those pixels may hold values, also after an
+    interrupted cast)."""
 
     frame: Frame
     grids: frozenset[PixelGrid] = frozenset()
+    widened: bool = False
+
+    def fill(self, renderer: Renderer, pose: Pose, rays: RaySet) -> None:
+        """Cast ``rays`` from ``pose`` into the arrays (writable meanwhile)."""
+        _writeable(self.frame, True)
+        try:
+            renderer.fill(self.frame, pose, rays)
+        finally:
+            _writeable(self.frame, False)
 
 
 class FramePool:
@@ -112,8 +124,10 @@ class FramePool:
     observation holds it, and no array or view of its arrays is kept anywhere (a view refers
     to its base array). CPython frees an object when its reference count drops to 0, so a
     count as low as that of a buffer nobody else has seen (measured once, at start) means
-    nothing else can see the arrays; other interpreters get new arrays for every frame.
-    ``size`` buffers are kept; when all are in use a new one replaces the oldest.
+    nothing else can see the arrays; other interpreters get new arrays for every frame. (A
+    weak reference is not counted: it may see a later frame.) The arrays are read-only
+    while handed out, so no reader's writes can reach a later frame. ``size`` buffers are
+    kept; when all are in use a new one replaces the oldest.
     """
 
     def __init__(self, height: int, width: int, size: int = 3):
@@ -128,9 +142,11 @@ class FramePool:
         if self._unused is not None:
             for buffer, counts in zip(self.buffers, _reference_counts(self.buffers)):
                 if counts == self._unused:
-                    if buffer.grids - grids:  # more was cast into it than will be now: clear it
+                    if buffer.widened or buffer.grids - grids:  # more was cast into it: clear it
+                        _writeable(buffer.frame, True)
                         for array in _arrays(buffer.frame):
                             array.fill(0)
+                        buffer.widened = False
                     buffer.grids = grids
                     self.reused += 1
                     return buffer
@@ -147,6 +163,11 @@ class FramePool:
 
 def _arrays(frame: Frame) -> tuple[np.ndarray, ...]:
     return frame.rgb, frame.depth, frame.semantic, frame.instance
+
+
+def _writeable(frame: Frame, flag: bool) -> None:
+    for array in _arrays(frame):
+        array.flags.writeable = flag
 
 
 def _reference_counts(buffers: list[FrameBuffer]) -> list[tuple[int, ...]]:
@@ -175,7 +196,8 @@ class Observation(dict):
         b = self._buffer
         if grid not in b.grids and EVERY_PIXEL not in b.grids:
             rays = self._env._missing_rays(b.grids, frozenset({grid}))
-            self._env.renderer.fill(b.frame, self._pose, rays)
+            b.widened = True
+            b.fill(self._env.renderer, self._pose, rays)
             b.grids = frozenset({EVERY_PIXEL}) if grid == EVERY_PIXEL else b.grids | {grid}
         return self
 
@@ -320,9 +342,10 @@ class ObjectNavEnv(gymnasium.Env):
         rays = self._missing_rays(frozenset(), self.pixels)
         if EVERY_PIXEL in self.pixels:
             buffer = FrameBuffer(self.renderer.render(s.pose, rays), self.pixels)
+            _writeable(buffer.frame, False)  # as partly cast frames are
         else:
             buffer = self.frames.take(self.pixels)
-            self.renderer.fill(buffer.frame, s.pose, rays)
+            buffer.fill(self.renderer, s.pose, rays)
         frame = buffer.frame
         dx, dz = s.pose.x - s.start.x, s.pose.z - s.start.z
         fx, fz = s.start.forward

@@ -254,7 +254,7 @@ class Renderer:
 def _lattice(pixels: np.ndarray, width: int) -> tuple[slice, slice] | None:
     """(rows, cols) slices whose block holds exactly the flat pixel indices ``pixels``, in
     their order, or None when they are no regular grid."""
-    if pixels.size == 0:
+    if pixels.size == 0 or pixels.min() < 0:
         return None
     rows, cols = np.unique(pixels // width), np.unique(pixels % width)
 
