@@ -324,6 +324,32 @@ def test_cache_parallel_threads_and_processes(tmp_path):
     assert len(ResponseCache(path)) == 6 * 40
 
 
+def test_cache_opened_by_many_threads_at_once(tmp_path):
+    """Workers opening a new cache file at the same moment all get it, in WAL mode (switching
+    the mode needs the file to itself, and SQLite does not wait for that by itself)."""
+    import sqlite3
+
+    for trial in range(100):
+        path = tmp_path / f"c{trial}.sqlite"
+        start, errors = threading.Barrier(6), []
+
+        def open_it():
+            start.wait()
+            try:
+                ResponseCache(path)
+            except OSError as exc:
+                errors.append(str(exc))
+
+        threads = [threading.Thread(target=open_it) for _ in range(6)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert not errors
+        with sqlite3.connect(path) as conn:
+            assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
 def test_cache_bad_path(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")

@@ -70,13 +70,28 @@ class ResponseCache:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             conn = self._connect()
             try:
-                conn.execute("PRAGMA journal_mode=WAL")  # readers never block the writer
+                self._use_wal(conn)
                 with conn:
                     conn.execute(_SCHEMA)
             finally:
                 conn.close()
         except (OSError, sqlite3.Error) as exc:
             raise OSError(f"{self.path}: cannot open the LLM response cache ({exc})") from None
+
+    def _use_wal(self, conn: sqlite3.Connection) -> None:
+        """Put the file in WAL mode (readers never block the writer; the mode stays with the
+        file). Switching needs the file to itself and SQLite does not wait for that (no busy
+        timeout), so workers opening a new file at once retry for up to ``timeout_s``."""
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            try:
+                if conn.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
+                    conn.execute("PRAGMA journal_mode=WAL")
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.01)
 
     def _connect(self) -> sqlite3.Connection:
         conn = sqlite3.connect(self.path, timeout=self.timeout_s)
