@@ -138,11 +138,12 @@ class FramePool:
         self._unused = _reference_counts([self._new(frozenset())])[0] if counting else None
 
     def take(self, grids: frozenset[PixelGrid]) -> FrameBuffer:
-        """A buffer whose arrays are 0 outside ``grids``, which it is then marked to hold."""
+        """A buffer whose arrays are 0 outside ``grids`` (the same grids at every call: an
+        env's per-step pixels), which it is then marked to hold."""
         if self._unused is not None:
             for buffer, counts in zip(self.buffers, _reference_counts(self.buffers)):
                 if counts == self._unused:
-                    if buffer.widened or buffer.grids - grids:  # more was cast into it: clear it
+                    if buffer.widened:  # pixels beyond the grids were cast into it: clear it
                         _writeable(buffer.frame, True)
                         for array in _arrays(buffer.frame):
                             array.fill(0)
