@@ -47,9 +47,9 @@ class LLMConfig:
 
     backend: str = OFFLINE_BACKEND
     prior_path: str | None = None
-    # The offline scorer's method (EmbeddingScorerConfig.method): "similarity" or "rooms"
-    # (voronav-plus on the hard dev episodes: 63.5 SPL with similarity, 60.4 with rooms).
-    minilm_method: str = "similarity"
+    # The offline scorer's method (EmbeddingScorerConfig.method): "objects", "similarity" or
+    # "rooms" (voronav-plus on the hard dev episodes: docs/results.md).
+    minilm_method: str = "objects"
     base_url: str | None = None
     api_key_env: str = "OPENAI_API_KEY"
     cache_path: str | None = "~/.cache/voronav/llm_responses.sqlite"
@@ -72,8 +72,8 @@ class LLMConfig:
                 f"LLMConfig.backend: expected one of {', '.join(LOCAL_BACKENDS)} or 'openai:MODEL' "
                 f"(e.g. 'openai:gpt-4o-mini'), got {self.backend!r}"
             )
-        if self.minilm_method not in ("rooms", "similarity"):
-            raise ValueError(f"LLMConfig.minilm_method: expected 'rooms' or 'similarity', got {self.minilm_method!r}")
+        if self.minilm_method not in ("objects", "rooms", "similarity"):
+            raise ValueError(f"LLMConfig.minilm_method: expected 'objects', 'rooms' or 'similarity', got {self.minilm_method!r}")
         positive = {"timeout_s": self.timeout_s, "connect_timeout_s": self.connect_timeout_s,
                     "backoff_max_s": self.backoff_max_s, "give_up_after_s": self.give_up_after_s}
         for name, value in positive.items():

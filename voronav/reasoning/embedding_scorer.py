@@ -25,11 +25,15 @@ import numpy as np
 
 from voronav.perception.captioner import Captioner
 from voronav.planning.scoring import NeighborContext, ScoreResult
+from voronav.reasoning.evidence import farsight_categories
 
 
 class SentenceEncoder(Protocol):
     def encode(self, sentences: list[str], batch_size: int = ..., normalize_embeddings: bool = ...) -> np.ndarray:
         """(len(sentences), D) embeddings, unit length when ``normalize_embeddings``."""
+
+
+METHODS = ("objects", "similarity", "rooms")
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,15 @@ class EmbeddingScorerConfig:
     divided by it before the logistic map to [0, 1]; a margin of one temperature gives
     0.73. ``max_path_objects``: at most this many object names from the paths (earliest
     along the paths first). Neighbors with nothing to describe get ``neutral``.
-    ``method``: ``"rooms"`` infers the room type each piece of evidence (a path
+    ``method``: ``"objects"`` (the default) compares the target with each object on the
+    neighbor's paths, one pair at a time: the score is the largest cosine similarity between
+    ``object_query`` for the target and for an object (a sink reads as close to a toilet,
+    a bed does not), 0 for a neighbor whose paths pass no mapped object. It reads no farsight
+    view (without the paths, in the Voro-farsight ablation, it reads the view's object
+    categories instead): on 414 decisions of voronav-plus in 70 dev houses its best neighbor
+    was the oracle's in 51 % (the similarity method: 36 %, the trained prior: 46 %), and adding
+    the farsight objects lowered that to 47 % (they mostly show the room the agent stands in;
+    docs/results.md). ``"rooms"`` infers the room type each piece of evidence (a path
     object, a clause of the farsight caption) belongs to by its similarity to ``rooms``
     (softmax with ``room_temperature``), averages those beliefs over the neighbor's evidence,
     and scores how likely the target is in such rooms: sum_r belief(r) a(r) / max_r a(r), with
@@ -71,7 +83,9 @@ class EmbeddingScorerConfig:
     temperature: float = 0.05
     max_path_objects: int = 12
     neutral: float = 0.5
-    method: str = "similarity"
+    method: str = "objects"
+    object_query: str = "a room with a {object}"
+    min_view_share: float = 0.01  # objects method without paths: a category must cover this much of the view
     # What each room is for, not what it holds: the model's commonsense fills in the objects.
     rooms: tuple[str, ...] = (
         "a bathroom, where people wash",
@@ -93,8 +107,12 @@ class EmbeddingScorerConfig:
                 f"EmbeddingScorerConfig.target_queries must be non-empty and each contain '{{target}}', "
                 f"got {self.target_queries!r}"
             )
-        if self.method not in ("rooms", "similarity"):
-            raise ValueError(f"EmbeddingScorerConfig.method must be 'rooms' or 'similarity', got {self.method!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"EmbeddingScorerConfig.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if "{object}" not in self.object_query:
+            raise ValueError(f"EmbeddingScorerConfig.object_query must contain '{{object}}', got {self.object_query!r}")
+        if not 0 < self.min_view_share <= 1:
+            raise ValueError(f"EmbeddingScorerConfig.min_view_share must be in (0, 1], got {self.min_view_share!r}")
         if len(self.rooms) < 2:
             raise ValueError(f"EmbeddingScorerConfig.rooms must name at least two rooms, got {self.rooms!r}")
         if not (self.room_temperature > 0 and math.isfinite(self.room_temperature)):
@@ -317,9 +335,40 @@ class EmbeddingScorer:
         word = target.strip().lower()
         if not word:
             raise ValueError("EmbeddingScorer.score: target must be a non-empty object name")
+        if self.config.method == "objects":
+            return self._score_objects(word, neighbors)
         if self.config.method == "rooms":
             return self._score_rooms(word, neighbors)
         return self._score_similarity(word, neighbors)
+
+    def objects(self, neighbor: NeighborContext) -> list[str]:
+        """The objects method's evidence: the path objects' categories, or without the paths
+        (``use_path`` False) the farsight view's."""
+        if self.use_path:
+            return path_object_names(neighbor, self.config.max_path_objects)
+        return farsight_categories(neighbor.farsight, *self._view_lookup, self.config.min_view_share)
+
+    @functools.cached_property
+    def _view_lookup(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """(label id -> map category index, the map's categories) of the built-in simulator."""
+        from voronav.mapping.config import SCENE_CATEGORIES, category_lookup
+        from voronav.sim.env import label_vocabulary
+
+        categories = tuple(SCENE_CATEGORIES)
+        return category_lookup(label_vocabulary().names, categories), categories
+
+    def _score_objects(self, word: str, neighbors: list[NeighborContext]) -> ScoreResult:
+        cfg = self.config
+        evidence = [self.objects(n) for n in neighbors]
+
+        def query(name: str) -> str:
+            return cfg.object_query.format(object=name.replace("_", " "))
+
+        texts = list(dict.fromkeys([query(word), *(query(c) for items in evidence for c in items)]))
+        emb = dict(zip(texts, self._embed(texts)))
+        target = emb[query(word)]
+        scores = np.array([max((float(target @ emb[query(c)]) for c in items), default=0.0) for items in evidence])
+        return ScoreResult(np.clip(scores, 0.0, 1.0), log={"scorer": "embedding-objects", "evidence": evidence})
 
     def _score_rooms(self, word: str, neighbors: list[NeighborContext]) -> ScoreResult:
         cfg = self.config

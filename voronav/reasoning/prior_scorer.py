@@ -13,6 +13,7 @@ import numpy as np
 
 from voronav.mapping.config import category_lookup
 from voronav.planning.scoring import NeighborContext, ScoreResult
+from voronav.reasoning.evidence import farsight_categories
 from voronav.reasoning.cooccurrence import CooccurrencePrior
 
 
@@ -38,11 +39,8 @@ class PriorScorer:
         seen = []
         if self.use_path:
             seen += [o.category for path in neighbor.paths_objects for o in path]
-        if self.use_farsight and neighbor.farsight is not None:
-            labels = self._lut[np.asarray(neighbor.farsight["semantic"])]
-            counts = np.bincount(labels[labels >= 0].ravel(), minlength=len(self.categories))
-            share = counts / max(labels.size, 1)
-            seen += [self.categories[k] for k in np.flatnonzero(share >= self.min_view_share)]
+        if self.use_farsight:
+            seen += farsight_categories(neighbor.farsight, self._lut, self.categories, self.min_view_share)
         return list(dict.fromkeys(seen))
 
     def score(self, target: str, neighbors: list[NeighborContext]) -> ScoreResult:
