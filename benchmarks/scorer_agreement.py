@@ -1,30 +1,37 @@
-"""How often a semantic scorer agrees with the privileged oracle at voronav-plus's decisions.
+"""How often semantic scorers agree with the privileged oracle, all on the same decisions.
 
-Runs voronav-plus with the scorer of ``--llm`` on the first hard episodes of a house split and,
-at every decision with at least two neighbors, also asks the oracle (true goal distances,
-voronav.reasoning.oracle_scorer). Prints, per scorer, the share of decisions where the
-scorer's best neighbor is the oracle's, the oracle's score of the scorer's pick (1 = the
-neighbor nearest the goal, 0 = the farthest; a scorer that knew nothing would average about
-the mean of the oracle's scores) and the same over the decisions the plus override treats as
-decisive. Usage:
+voronav-plus runs with the neutral scorer (``--llm none``: its route depends on no scorer) on
+the first hard episode of each house; at every decision with at least two neighbors that the
+oracle tells apart, the neighbor contexts (objects along the paths, frontier objects, the
+farsight view) are kept with the oracle's scores (voronav.reasoning.oracle_scorer: 1 = the
+neighbor nearest the goal, 0 = the farthest). Then every scorer of ``--llm`` scores the same
+decisions. Printed per scorer: the share of decisions where its best neighbor is the oracle's
+(ties count fractionally), the oracle's mean score of its pick against the mean over all
+neighbors (what a scorer that knew nothing would get), and the same over the decisions
+voronav-plus's override would call decisive. ``--save``/``--load`` keep the recorded decisions
+(a pickle) so more scorers can be compared later. Usage:
 
-    python benchmarks/scorer_agreement.py [--houses SPLIT] [--limit 12] [--llm minilm] [--set K=V ...] [--json]
+    python benchmarks/scorer_agreement.py [--houses SPLIT] [--start 0] [--limit 70]
+        [--llm minilm,prior,...] [--minilm-methods objects,similarity,rooms] [--save F | --load F] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import pickle
 import sys
 
 import numpy as np
 from tqdm import tqdm
 
-from voronav.planning.agents import make_agent
-from voronav.planning.plus import semantic_is_decisive
+from voronav.mapping.config import SCENE_CATEGORIES
+from voronav.planning.agents import make_agent, make_scorer
+from voronav.planning.plus import PlusConfig, semantic_is_decisive
 from voronav.reasoning.oracle_scorer import OracleScorer
 from voronav.settings import load_settings
-from voronav.sim.env import ObjectNavEnv
+from voronav.sim.env import ObjectNavEnv, label_vocabulary
 from voronav.sim.episodes import sample_house_episodes
 from voronav.sim.goals import GoalDistanceCache, GoalOracle
 from voronav.sim.sources import load_houses
@@ -32,51 +39,44 @@ from voronav.sim.sources import load_houses
 FRAMES = ["env.camera.width=160", "env.camera.height=120", "agent.map.downscale=1", "episodes.min_geodesic_m=4.0"]
 
 
-class _Witness:
-    """Wraps the agent's scorer: passes its scores on and keeps them beside the oracle's."""
+@dataclasses.dataclass
+class Decision:
+    """One recorded decision: the goal, the neighbors' contexts, the oracle's scores (n,)."""
+
+    episode: str
+    target: str
+    neighbors: list
+    oracle: np.ndarray
+
+
+class _Recorder:
+    """Wraps the agent's scorer: passes its scores on and records the decision beside the oracle's."""
 
     def __init__(self, scorer, oracle: OracleScorer):
-        self.scorer, self.oracle, self.rows = scorer, oracle, []
+        self.scorer, self.oracle, self.decisions, self.episode = scorer, oracle, [], ""
 
     def score(self, target, neighbors):
         result = self.scorer.score(target, neighbors)
-        self.rows.append((np.asarray(result.scores, dtype=float), self.oracle.score(target, neighbors).scores))
+        oracle = np.asarray(self.oracle.score(target, neighbors).scores, dtype=float)
+        if len(neighbors) >= 2 and np.ptp(oracle) > 1e-6:
+            # the views' RGB is not read by the offline scorers: keep the pickle small
+            slim = [dataclasses.replace(n, farsight=None if n.farsight is None else
+                                        {k: v for k, v in n.farsight.items() if k != "rgb"}) for n in neighbors]
+            self.decisions.append(Decision(self.episode, target, slim, oracle))
         return result
 
 
-def agreement(rows, plus) -> dict:
-    """Summary of (scorer scores, oracle scores) pairs, decisions with >= 2 neighbors only."""
-    rows = [(s, o) for s, o in rows if len(s) >= 2]
-    pick = [o[int(np.argmax(s))] for s, o in rows]
-    agree = [int(np.argmax(s)) == int(np.argmax(o)) for s, o in rows]
-    decisive = [semantic_is_decisive(s, plus.semantic_min_ratio, plus.semantic_min_spread) for s, _ in rows]
-    out = {"decisions": len(rows), "agree": float(np.mean(agree)) if rows else None,
-           "oracle_score_of_pick": float(np.mean(pick)) if rows else None,
-           "oracle_score_mean": float(np.mean([o.mean() for _, o in rows])) if rows else None,
-           "decisive": int(sum(decisive))}
-    if any(decisive):
-        out["decisive_agree"] = float(np.mean([a for a, d in zip(agree, decisive) if d]))
-        out["decisive_oracle_score_of_pick"] = float(np.mean([p for p, d in zip(pick, decisive) if d]))
-    return out
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--houses", default="../shared/datasets/procthor/dev.jsonl.gz")
-    p.add_argument("--limit", type=int, default=12, help="houses (one hard episode each)")
-    p.add_argument("--llm", default="minilm")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
-    settings = load_settings(None, FRAMES + [f"reasoning.backend={json.dumps(args.llm)}"] + args.set)
+def record(houses: str, start: int, limit: int, overrides: list[str], quiet: bool) -> list[Decision]:
+    settings = load_settings(None, FRAMES + ['reasoning.backend="none"'] + overrides)
     agent = make_agent("voronav-plus", settings)
     oracle = OracleScorer()
-    witness = _Witness(agent.selector.scorer, oracle)
-    agent.selector.scorer = witness
+    recorder = _Recorder(agent.selector.scorer, oracle)
+    agent.selector.scorer = recorder
     cache = GoalDistanceCache(settings.episodes)
-    for house in tqdm(load_houses(args.houses, settings.generator)[: args.limit], desc="episodes", disable=args.json):
+    for house in tqdm(load_houses(houses, settings.generator)[start:start + limit], desc="episodes", disable=quiet):
         env = ObjectNavEnv(house, settings.env, goal_cache=cache)
         for ep in sample_house_episodes(house, 1, 0, cache)[0]:
+            recorder.episode = ep.episode_id
             agent.reset(ep.object_category, 0)
             obs, _ = env.reset(options={"episode": ep})
             oracle.set_oracle(GoalOracle(cache.goals(house, ep.object_category)))
@@ -84,8 +84,62 @@ def main(argv=None) -> int:
             while not done:
                 obs, _, terminated, truncated, _ = env.step(agent.act(obs))
                 done = terminated or truncated
-    summary = {"llm": args.llm, "settings": args.set, **agreement(witness.rows, settings.agent.plus)}
-    print(json.dumps(summary) if args.json else "\n".join(f"{k}: {v}" for k, v in summary.items()))
+    return recorder.decisions
+
+
+def agreement(decisions: list[Decision], scorer, plus: PlusConfig) -> dict:
+    """Agreement of ``scorer`` with the oracle over ``decisions``."""
+    agree, pick, mean, decisive = [], [], [], []
+    for d in decisions:
+        s = np.asarray(scorer.score(d.target, d.neighbors).scores, dtype=float)
+        best = np.flatnonzero(s == s.max())
+        agree.append(float(np.mean(d.oracle[best] == d.oracle.max())))
+        pick.append(float(d.oracle[best].mean()))
+        mean.append(float(d.oracle.mean()))
+        decisive.append(semantic_is_decisive(s, plus.semantic_min_ratio, plus.semantic_min_spread))
+    out = {"decisions": len(decisions), "agree": float(np.mean(agree)), "oracle_score_of_pick": float(np.mean(pick)),
+           "oracle_score_mean": float(np.mean(mean)), "decisive": int(sum(decisive))}
+    if any(decisive):
+        out["decisive_agree"] = float(np.mean([a for a, k in zip(agree, decisive) if k]))
+        out["decisive_oracle_score_of_pick"] = float(np.mean([p for p, k in zip(pick, decisive) if k]))
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--houses", default="../shared/datasets/procthor/dev.jsonl.gz")
+    p.add_argument("--start", type=int, default=0, help="first house")
+    p.add_argument("--limit", type=int, default=70, help="houses (one hard episode each)")
+    p.add_argument("--llm", default="minilm,prior", help="comma-separated scorer backends")
+    p.add_argument("--minilm-methods", default="objects,similarity,rooms", help="the minilm methods to compare")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--save", help="write the recorded decisions to this pickle")
+    p.add_argument("--load", help="score the decisions of this pickle instead of recording")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    if args.load:
+        with open(args.load, "rb") as f:
+            decisions = [Decision(**d) for d in pickle.load(f)]
+    else:
+        decisions = record(args.houses, args.start, args.limit, args.set, args.json)
+        if args.save:
+            with open(args.save, "wb") as f:
+                pickle.dump([vars(d) for d in decisions], f)  # plain dicts: loadable without this module
+    settings = load_settings(None, FRAMES + args.set)
+    names, categories = label_vocabulary().names, tuple(SCENE_CATEGORIES)
+    rows = []
+    for backend in args.llm.split(","):
+        methods = args.minilm_methods.split(",") if backend == "minilm" else [""]
+        for method in methods:
+            reasoning = dataclasses.replace(settings.reasoning, backend=backend, **({"minilm_method": method} if method else {}))
+            scorer = make_scorer(reasoning, names, categories)
+            rows.append({"llm": backend + (f" ({method})" if method else ""),
+                         **agreement(decisions, scorer, settings.agent.plus)})
+    if args.json:
+        print(json.dumps(rows))
+    else:
+        for row in rows:
+            print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
     return 0
 
 

@@ -54,7 +54,11 @@ class EmbeddingScorerConfig:
     ``method``: ``"objects"`` (the default) compares the target with each object on the
     neighbor's paths, one pair at a time: the score is the largest cosine similarity between
     ``object_query`` for the target and for an object (a sink reads as close to a toilet,
-    a bed does not), 0 for a neighbor whose paths pass no mapped object. It reads no farsight
+    a bed does not). Those similarities differ by a few hundredths between rooms, so they are
+    made relative, as the oracle's scores are: the best neighbor 1, the worst 0, ``neutral``
+    for a neighbor whose paths pass no mapped object (:func:`relative_scores`; with raw
+    similarities and 0 for such neighbors, voronav-plus lost 1.7 SPL against ``--llm none``
+    on the hard dev episodes: "has objects on the way" then outweighed the unexplored gain). It reads no farsight
     view (without the paths, in the Voro-farsight ablation, it reads the view's object
     categories instead): on 414 decisions of voronav-plus in 70 dev houses its best neighbor
     was the oracle's in 51 % (the similarity method: 36 %, the trained prior: 46 %), and adding
@@ -367,8 +371,10 @@ class EmbeddingScorer:
         texts = list(dict.fromkeys([query(word), *(query(c) for items in evidence for c in items)]))
         emb = dict(zip(texts, self._embed(texts)))
         target = emb[query(word)]
-        scores = np.array([max((float(target @ emb[query(c)]) for c in items), default=0.0) for items in evidence])
-        return ScoreResult(np.clip(scores, 0.0, 1.0), log={"scorer": "embedding-objects", "evidence": evidence})
+        similarity = np.array([max((float(target @ emb[query(c)]) for c in items), default=np.nan) for items in evidence])
+        return ScoreResult(relative_scores(similarity, cfg.neutral), log={
+            "scorer": "embedding-objects", "evidence": evidence,
+            "similarity": [None if np.isnan(v) else round(float(v), 4) for v in similarity]})
 
     def _score_rooms(self, word: str, neighbors: list[NeighborContext]) -> ScoreResult:
         cfg = self.config
@@ -430,6 +436,20 @@ class EmbeddingScorer:
         for old in list(cache)[: max(0, len(cache) - self.config.cache_size)]:
             del cache[old]  # dicts keep insertion order: the oldest go first
         return out
+
+
+def relative_scores(values: np.ndarray, neutral: float) -> np.ndarray:
+    """(n,) scores in [0, 1] from raw values (n,), NaN where a neighbor has no evidence: the
+    best of the neighbors with evidence 1, the worst 0, linearly between (the oracle's scale);
+    ``neutral`` for those without evidence, and for all when fewer than two have any or they
+    do not differ."""
+    values = np.asarray(values, dtype=float)
+    out = np.full(values.shape, neutral)
+    known = ~np.isnan(values)
+    if known.sum() >= 2 and np.ptp(values[known]) > 1e-9:
+        lo, hi = values[known].min(), values[known].max()
+        out[known] = (values[known] - lo) / (hi - lo)
+    return out
 
 
 def description_clauses(text: str) -> list[str]:
