@@ -2,8 +2,8 @@
 
 voronav-plus runs with the neutral scorer (``--llm none``: its route depends on no scorer) on
 the first hard episode of each house; at every decision with at least two neighbors that the
-oracle tells apart, the neighbor contexts (objects along the paths, frontier objects, the
-farsight view) are kept with the oracle's scores (voronav.reasoning.oracle_scorer: 1 = the
+oracle tells apart, the neighbor contexts (objects along the paths, the farsight view) are
+kept with the oracle's scores (voronav.reasoning.oracle_scorer: 1 = the
 neighbor nearest the goal, 0 = the farthest). Then every scorer of ``--llm`` scores the same
 decisions. Printed per scorer: the share of decisions where its best neighbor is the oracle's
 (ties count fractionally), the oracle's mean score of its pick against the mean over all

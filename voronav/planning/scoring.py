@@ -34,10 +34,6 @@ class NeighborContext:
     ``farsight``: the look-around observation facing the neighbor (dict with ``rgb``,
     ``semantic``, ``depth``) or None, with ``farsight_yaw`` its heading (radians).
     ``exploratory_xz``: world (x, z) metres of the exploratory nodes its open paths lead to.
-    ``frontier_objects``: the objects mapped within a radius of those exploratory nodes, where
-    the known ends: mostly seen through the opening, in the room the neighbor leads into.
-    ``distance_m``: straight-line metres from the agent node to the neighbor (farsight objects
-    farther than it lie beyond the neighbor).
     """
 
     node_id: int
@@ -47,8 +43,6 @@ class NeighborContext:
     farsight: dict | None = None
     farsight_yaw: float | None = None
     exploratory_xz: tuple[tuple[float, float], ...] = ()
-    frontier_objects: tuple[PathObjectInfo, ...] = ()
-    distance_m: float = 0.0
 
 
 @dataclass

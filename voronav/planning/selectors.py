@@ -48,14 +48,13 @@ class SelectorConfig:
     random_radius_m: tuple[float, float] = (2.0, 8.0)  # random goals: unexplored cells this far away (swept)
     random_tries: int = 50
     object_radius_m: float = 1.0  # objects within this of an exploratory path are "along" it
-    frontier_object_radius_m: float = 1.5  # objects within this of an exploratory node lie where the known ends
     l3mvn_object_radius_m: float = 2.0  # L3MVN: objects within this of a frontier describe it
     l3mvn_min_score: float = 0.3  # L3MVN: a frontier's score must reach this to beat the nearest ...
     l3mvn_margin: float = 0.1  # ... and exceed the runner-up by this
 
     def __post_init__(self) -> None:
         for name in ("trail_cover_m", "node_reach_m", "node_track_m", "exhausted_radius_m", "min_goal_distance_m",
-                     "frontier_obstacle_margin_m", "object_radius_m", "frontier_object_radius_m", "l3mvn_object_radius_m"):
+                     "frontier_obstacle_margin_m", "object_radius_m", "l3mvn_object_radius_m"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"SelectorConfig.{name} must be >= 0, got {getattr(self, name)!r}")
         for name in ("node_check_steps", "frontier_min_cells", "frontier_noise_cells", "random_tries"):
@@ -384,31 +383,26 @@ class VoronoiSelector:
 
     def _contexts(self, ctx: SelectionContext, rvg: RVG, neighbors: list[int],
                   open_paths: dict[int, list[ExploratoryPath]]) -> list[NeighborContext]:
-        """Per neighbor: objects along its exploratory paths and around the exploratory nodes
-        they lead to, the look-around view facing it and where its open exploratory paths lead."""
-        m, cfg = ctx.map, self.config
-        window, maps, names = _category_window(m, max(cfg.object_radius_m, cfg.frontier_object_radius_m))
+        """Per neighbor: objects along its exploratory paths, the look-around view facing it and
+        where its open exploratory paths lead."""
+        m = ctx.map
+        window, maps, names = _category_window(m, self.config.object_radius_m)
         offset = np.array([window[0].start, window[1].start])
         agent = rvg.node(rvg.agent_node)
         out = []
         for n in neighbors:
             node = rvg.node(n)
-            paths = tuple(_path_objects(m, objects_along_path(p.path - offset, maps, names, radius_m=cfg.object_radius_m,
+            paths = tuple(_path_objects(m, objects_along_path(p.path - offset, maps, names,
+                                                              radius_m=self.config.object_radius_m,
                                                               cell_m=m.grid.cell_m), offset)
                           for p in rvg.paths_via(n))
-            ends = [rvg.node(p.target) for p in open_paths[n]]
-            end_cells = np.array([(e.row, e.col) for e in ends], dtype=int).reshape(-1, 2)
-            frontier = _path_objects(m, objects_along_path(end_cells - offset, maps, names,
-                                                           radius_m=cfg.frontier_object_radius_m,
-                                                           cell_m=m.grid.cell_m), offset) if len(ends) else ()
             # The ray agent node -> neighbor on the floor: yaw = atan2(dx, dz), cols are x, rows are z.
             ray = math.atan2(node.col - agent.col, node.row - agent.row)
             view = min(ctx.panorama, key=lambda v: abs(wrap_angle(v[0] - ray)), default=None)
             x, z = m.grid.to_world(node.row, node.col)
-            ex, ez = m.grid.to_world(end_cells[:, 0], end_cells[:, 1])
+            ends = [rvg.node(p.target) for p in open_paths[n]]
+            ex, ez = m.grid.to_world(np.array([e.row for e in ends]), np.array([e.col for e in ends]))
             out.append(NeighborContext(n, float(x), float(z), tuple(paths),
                                        None if view is None else view[1], None if view is None else view[0],
-                                       tuple(zip(np.atleast_1d(ex).tolist(), np.atleast_1d(ez).tolist())),
-                                       frontier, self._distance_cells_m(ctx, (agent.row, agent.col),
-                                                                        (node.row, node.col))))
+                                       tuple(zip(np.atleast_1d(ex).tolist(), np.atleast_1d(ez).tolist()))))
         return out
