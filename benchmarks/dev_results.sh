@@ -39,7 +39,8 @@ done
 # (the default) and on, on the hard dev episodes and the large tier. The oracle and the prior are
 # not methods: the oracle is privileged, the prior was fitted on these dev houses.
 SCORERS=(none:"--llm none" oracle-ties:"--llm oracle" oracle:"--llm oracle --set agent.plus.semantic_override=true"
-         prior:"--llm prior --set agent.plus.semantic_override=true" minilm-override:"--set agent.plus.semantic_override=true")
+         prior:"--llm prior --set agent.plus.semantic_override=true" minilm-override:"--set agent.plus.semantic_override=true"
+         minilm-similarity:"--set reasoning.minilm_method=similarity" minilm-rooms:"--set reasoning.minilm_method=rooms")
 for scorer in "${SCORERS[@]}"; do
   name=${scorer%%:*}; read -r -a flags <<< "${scorer#*:}"
   voronav eval "${COMMON[@]}" --agent voronav-plus --set episodes.min_geodesic_m=4.0 "${flags[@]}" \
@@ -47,6 +48,10 @@ for scorer in "${SCORERS[@]}"; do
   voronav eval --benchmark large --workers 2 --seed 0 --quiet "${FRAMES[@]}" --agent voronav-plus "${flags[@]}" \
     --out "$OUT/large_plus-$name.jsonl"
 done
+# How often each scorer agrees with the oracle, on the same recorded decisions of plus (none)
+python benchmarks/scorer_agreement.py --houses "$DEV" --limit 70 --llm none,prior,minilm --json > "$OUT/agreement_dev.json"
+python benchmarks/scorer_agreement.py --houses generated-large:16:0 --limit 16 --llm none,prior,minilm --json \
+  > "$OUT/agreement_large.json"
 for tier in hard easy large heldout; do
   voronav report "$OUT"/${tier}_*.jsonl --csv "$OUT/$tier.csv" > "$OUT/$tier.md"
 done

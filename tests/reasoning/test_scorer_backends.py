@@ -108,6 +108,30 @@ def test_oracle_ranks_neighbors_by_the_true_goal_distance_of_their_exploratory_n
     assert result.log["distances_m"][2] == math.inf
 
 
+def test_a_noisy_oracle_is_right_about_as_often_as_configured(small_house_env):
+    settings, house, ep, cache = small_house_env
+    goals = cache.goals(house, ep.object_category)
+    near = goals.frame.to_world(*np.argwhere(goals.view_points)[0])
+    start = (ep.start_position[0], ep.start_position[2])
+    neighbors = [neighbor(0, ends=[near]), neighbor(1, ends=[start]), neighbor(2, ends=[start]), neighbor(3, ends=[start])]
+
+    def right_share(noise: float) -> tuple[float, list]:
+        scorer = OracleScorer(noise)
+        scorer.set_oracle(GoalOracle(goals))
+        picks = [int(np.argmax(scorer.score(ep.object_category, neighbors).scores)) for _ in range(400)]
+        return float(np.mean(np.array(picks) == 0)), picks
+
+    assert right_share(0.0)[0] == 1.0
+    share, picks = right_share(0.6)
+    assert 0.4 + 0.6 / 4 - 0.08 < share < 0.4 + 0.6 / 4 + 0.08  # (1 - noise) + noise / n
+    assert right_share(0.6)[1] == picks  # the same episode, the same draws
+    assert right_share(1.0)[0] < 0.4
+    with pytest.raises(ValueError, match="noise"):
+        OracleScorer(1.5)
+    with pytest.raises(ValueError, match="oracle_noise"):
+        LLMConfig(oracle_noise=-0.1)
+
+
 def test_the_harness_grants_the_oracle_and_marks_the_records(small_house_env, tmp_path):
     settings, house, ep, cache = small_house_env
     env = ObjectNavEnv(house, settings.env, goal_cache=cache)

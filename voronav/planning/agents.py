@@ -88,7 +88,7 @@ def make_scorer(reasoning, label_names, categories, use_path: bool = True, use_f
     if reasoning.backend == rc.ORACLE_BACKEND:
         from voronav.reasoning.oracle_scorer import OracleScorer
 
-        return OracleScorer()
+        return OracleScorer(reasoning.oracle_noise)
     if reasoning.backend == rc.PRIOR_BACKEND:
         from voronav.reasoning.cooccurrence import load_prior
         from voronav.reasoning.prior_scorer import PriorScorer

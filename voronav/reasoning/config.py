@@ -47,6 +47,7 @@ class LLMConfig:
 
     backend: str = OFFLINE_BACKEND
     prior_path: str | None = None
+    oracle_noise: float = 0.0  # the oracle's scores go to the neighbors in random order this often (analysis)
     # The offline scorer's method (EmbeddingScorerConfig.method): "objects", "similarity" or
     # "rooms" (voronav-plus on the hard dev episodes: docs/results.md).
     minilm_method: str = "objects"
@@ -74,6 +75,8 @@ class LLMConfig:
             )
         if self.minilm_method not in ("objects", "rooms", "similarity"):
             raise ValueError(f"LLMConfig.minilm_method: expected 'objects', 'rooms' or 'similarity', got {self.minilm_method!r}")
+        if not 0 <= self.oracle_noise <= 1:
+            raise ValueError(f"LLMConfig.oracle_noise: expected a probability in [0, 1], got {self.oracle_noise!r}")
         positive = {"timeout_s": self.timeout_s, "connect_timeout_s": self.connect_timeout_s,
                     "backoff_max_s": self.backoff_max_s, "give_up_after_s": self.give_up_after_s}
         for name, value in positive.items():

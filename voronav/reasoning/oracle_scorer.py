@@ -2,13 +2,18 @@
 
 It scores each neighbor by the true geodesic distance from the exploratory nodes its open
 paths lead to, to the nearest goal view point: the closest neighbor 1, the farthest 0,
-linearly between. Run beside an agent's own scorer it measures how much a semantic scorer
+linearly between. With ``noise`` > 0 it is an oracle that is right only part of the time:
+at each decision, with probability ``noise``, its scores are handed to the neighbors in a
+random order (a scorer that knows nothing), so its best neighbor is the true one in about
+(1 - noise) + noise / n of the decisions with n neighbors; that measures how good a scorer has to
+be before the semantic term pays. Run beside an agent's own scorer it measures how much a semantic scorer
 *could* buy that agent (the headroom); its results carry ``privileged: true`` and
 ``voronav report`` never ranks them with the others.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
@@ -22,11 +27,18 @@ class OracleScorer:
 
     privileged = True
 
-    def __init__(self):
+    def __init__(self, noise: float = 0.0):
+        if not 0 <= noise <= 1:
+            raise ValueError(f"OracleScorer: noise must be in [0, 1], got {noise!r}")
+        self.noise = noise
         self.oracle = None
+        self._rng = np.random.default_rng(0)
 
     def set_oracle(self, oracle) -> None:
         self.oracle = oracle
+        # the noise of an episode is drawn from its goals: the same episode, the same draws
+        finite = oracle.goals.distance[np.isfinite(oracle.goals.distance)]
+        self._rng = np.random.default_rng(int.from_bytes(hashlib.sha256(finite.tobytes()).digest()[:8], "little"))
 
     def distances_m(self, neighbors: list[NeighborContext]) -> np.ndarray:
         """(n,) geodesic metres from each neighbor's nearest exploratory node (its own position
@@ -44,4 +56,8 @@ class OracleScorer:
         if finite.any():
             lo, hi = d[finite].min(), d[finite].max()
             scores[finite] = 1.0 if hi - lo < 1e-9 else 1.0 - (d[finite] - lo) / (hi - lo)
-        return ScoreResult(scores, log={"scorer": "oracle", "distances_m": [round(float(v), 3) for v in d]})
+        shuffled = self.noise > 0 and self._rng.random() < self.noise
+        if shuffled:
+            scores = self._rng.permutation(scores)
+        return ScoreResult(scores, log={"scorer": "oracle", "distances_m": [round(float(v), 3) for v in d],
+                                        **({"shuffled": True} if shuffled else {})})
