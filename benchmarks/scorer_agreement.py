@@ -8,7 +8,10 @@ neighbor nearest the goal, 0 = the farthest). Then every scorer of ``--llm`` sco
 decisions. Printed per scorer: the share of decisions where its best neighbor is the oracle's
 (ties count fractionally), the oracle's mean score of its pick against the mean over all
 neighbors (what a scorer that knew nothing would get), and the same over the decisions
-voronav-plus's override would call decisive. ``--save``/``--load`` keep the recorded decisions
+voronav-plus's override would call decisive. A control row scores by geometry alone, the number
+of objects along each neighbor's paths, with no language at all: a scorer's lead over chance
+that the control shares is not semantics (on the dev houses the control agrees with the oracle
+about as often as any scorer). ``--save``/``--load`` keep the recorded decisions
 (a pickle) so more scorers can be compared later. Usage:
 
     python benchmarks/scorer_agreement.py [--houses SPLIT] [--start 0] [--limit 70]
@@ -29,6 +32,7 @@ from tqdm import tqdm
 from voronav.mapping.config import SCENE_CATEGORIES
 from voronav.planning.agents import make_agent, make_scorer
 from voronav.planning.plus import PlusConfig, semantic_is_decisive
+from voronav.planning.scoring import ScoreResult
 from voronav.reasoning.oracle_scorer import OracleScorer
 from voronav.settings import load_settings
 from voronav.sim.env import ObjectNavEnv, label_vocabulary
@@ -64,6 +68,13 @@ class _Recorder:
                                         {k: v for k, v in n.farsight.items() if k != "rgb"}) for n in neighbors]
             self.decisions.append(Decision(self.episode, target, slim, oracle))
         return result
+
+
+class ObjectCountControl:
+    """The control: L = the number of distinct objects along the neighbor's paths (no semantics)."""
+
+    def score(self, target, neighbors):
+        return ScoreResult(np.array([len({o.category for p in n.paths_objects for o in p}) for n in neighbors], float))
 
 
 def record(houses: str, start: int, limit: int, overrides: list[str], quiet: bool) -> list[Decision]:
@@ -127,7 +138,8 @@ def main(argv=None) -> int:
                 pickle.dump([vars(d) for d in decisions], f)  # plain dicts: loadable without this module
     settings = load_settings(None, FRAMES + args.set)
     names, categories = label_vocabulary().names, tuple(SCENE_CATEGORIES)
-    rows = []
+    rows = [{"llm": "control: objects on the way, no language",
+             **agreement(decisions, ObjectCountControl(), settings.agent.plus)}]
     for backend in args.llm.split(","):
         methods = args.minilm_methods.split(",") if backend == "minilm" else [""]
         for method in methods:

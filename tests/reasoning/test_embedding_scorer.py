@@ -210,15 +210,13 @@ def test_bad_settings_are_reported(tmp_path):
         EmbeddingScorer(model=tmp_path / "missing").score("bed", [area(0, ["bed"])])
 
 
-# -- the objects method (the default) -------------------------------------------------------------
+# -- the objects method -----------------------------------------------------------------------------
 
-
-def test_objects_method_is_the_default():
-    assert EmbeddingScorerConfig().method == "objects"
+OBJECTS = EmbeddingScorerConfig(method="objects")
 
 
 def test_objects_method_ranks_the_room_that_holds_the_target(scorer):
-    objects = EmbeddingScorer(model=scorer.encoder)
+    objects = EmbeddingScorer(model=scorer.encoder, config=OBJECTS)
     rooms = [area(0, BATHROOM), area(1, ["bed", "dresser"]), area(2, ["dining table", "fridge"]),
              area(3, ["sofa", "coffee table"]), area(4)]
     toilet = objects.score("toilet", rooms).scores
@@ -227,7 +225,7 @@ def test_objects_method_ranks_the_room_that_holds_the_target(scorer):
     assert int(np.argmax(tv)) == 3 and tv[0] == min(tv[:4])
     # relative scores: the best neighbor with objects 1, the worst 0, one without objects neutral
     assert toilet.max() == tv.max() == 1.0 and toilet[:4].min() == tv[:4].min() == 0.0
-    assert toilet[4] == tv[4] == EmbeddingScorerConfig().neutral
+    assert toilet[4] == tv[4] == OBJECTS.neutral
     assert objects.score("toilet", [area(0, ["sink"]), area(1)]).scores.tolist() == [0.5, 0.5]  # nothing to compare
     # the most telling object decides, however many others lie on the way
     crowded = objects.score("toilet", [area(0, ["bed", "dresser", "lamp", "sink"]), area(1, ["bed", "dresser", "lamp"])])
@@ -240,11 +238,11 @@ def test_objects_method_reads_the_farsight_view_only_without_paths(scorer):
 
     names = label_vocabulary().names
     toilet_view = {"semantic": np.full((8, 8), names.index("Toilet"), dtype=np.int32)}
-    with_paths = EmbeddingScorer(model=scorer.encoder)
+    with_paths = EmbeddingScorer(model=scorer.encoder, config=OBJECTS)
     plain = with_paths.score("toilet", [area(0, ["bed"]), area(1, ["sofa"])]).scores
     seen = with_paths.score("toilet", [area(0, ["bed"], farsight=toilet_view), area(1, ["sofa"])]).scores
     assert np.array_equal(plain, seen)  # the view shows the room the agent stands in: not read
-    farsight_only = EmbeddingScorer(model=scorer.encoder, use_path=False)
+    farsight_only = EmbeddingScorer(model=scorer.encoder, use_path=False, config=OBJECTS)
     only = farsight_only.score("sink", [area(0, farsight=toilet_view), area(1, farsight={"semantic": np.zeros((8, 8), np.int32)})])
     assert only.log["evidence"] == [["toilet"], []] and only.log["similarity"][1] is None
     assert only.log["similarity"][0] > 0.5

@@ -71,7 +71,7 @@ def test_make_scorer_builds_each_local_backend():
     assert isinstance(make_scorer(LLMConfig(backend="prior"), names, cats), PriorScorer)
     rooms = make_scorer(LLMConfig(minilm_method="rooms"), names, cats)
     assert isinstance(rooms, EmbeddingScorer) and rooms.config.method == "rooms"
-    assert make_scorer(LLMConfig(), names, cats).config.method == "objects"
+    assert make_scorer(LLMConfig(), names, cats).config.method == "similarity"
 
 
 # --- oracle -------------------------------------------------------------------------------------

@@ -50,7 +50,7 @@ class LLMConfig:
     oracle_noise: float = 0.0  # the oracle's scores go to the neighbors in random order this often (analysis)
     # The offline scorer's method (EmbeddingScorerConfig.method): "objects", "similarity" or
     # "rooms" (voronav-plus on the hard dev episodes: docs/results.md).
-    minilm_method: str = "objects"
+    minilm_method: str = "similarity"
     base_url: str | None = None
     api_key_env: str = "OPENAI_API_KEY"
     cache_path: str | None = "~/.cache/voronav/llm_responses.sqlite"

@@ -51,19 +51,17 @@ class EmbeddingScorerConfig:
     divided by it before the logistic map to [0, 1]; a margin of one temperature gives
     0.73. ``max_path_objects``: at most this many object names from the paths (earliest
     along the paths first). Neighbors with nothing to describe get ``neutral``.
-    ``method``: ``"objects"`` (the default) compares the target with each object on the
+    ``method``: ``"objects"`` compares the target with each object on the
     neighbor's paths, one pair at a time: the score is the largest cosine similarity between
     ``object_query`` for the target and for an object (a sink reads as close to a toilet,
     a bed does not). Those similarities differ by a few hundredths between rooms, so they are
     made relative, as the oracle's scores are: the best neighbor 1, the worst 0, ``neutral``
-    for a neighbor whose paths pass no mapped object (:func:`relative_scores`; with raw
-    similarities and 0 for such neighbors, voronav-plus lost 1.7 SPL against ``--llm none``
-    on the hard dev episodes: "has objects on the way" then outweighed the unexplored gain). It reads no farsight
-    view (without the paths, in the Voro-farsight ablation, it reads the view's object
-    categories instead): on 414 decisions of voronav-plus in 70 dev houses its best neighbor
-    was the oracle's in 51 % (the similarity method: 36 %, the trained prior: 46 %), and adding
-    the farsight objects lowered that to 47 % (they mostly show the room the agent stands in;
-    docs/results.md). ``"rooms"`` infers the room type each piece of evidence (a path
+    for a neighbor whose paths pass no mapped object (:func:`relative_scores`). It reads no
+    farsight view (without the paths, in the Voro-farsight ablation, it reads the view's object
+    categories instead): the farsight objects mostly show the room the agent stands in. Scored
+    on the same recorded decisions (benchmarks/scorer_agreement.py), its picks are the oracle's
+    a little more often than chance on the large tier and at chance on the dev houses, and it
+    did not change voronav-plus's SPL measurably: not the default (docs/results.md). ``"rooms"`` infers the room type each piece of evidence (a path
     object, a clause of the farsight caption) belongs to by its similarity to ``rooms``
     (softmax with ``room_temperature``), averages those beliefs over the neighbor's evidence,
     and scores how likely the target is in such rooms: sum_r belief(r) a(r) / max_r a(r), with
@@ -87,7 +85,7 @@ class EmbeddingScorerConfig:
     temperature: float = 0.05
     max_path_objects: int = 12
     neutral: float = 0.5
-    method: str = "objects"
+    method: str = "similarity"
     object_query: str = "a room with a {object}"
     min_view_share: float = 0.01  # objects method without paths: a category must cover this much of the view
     # What each room is for, not what it holds: the model's commonsense fills in the objects.
