@@ -1,6 +1,7 @@
 """Episodes per minute of ``voronav eval`` on the default benchmark, with 1 and 2 workers.
 
     python benchmarks/eval_throughput.py                          # what a bare `voronav eval` runs
+    python benchmarks/eval_throughput.py --benchmark small --limit 8   # 8 small-house VoroNav episodes
     python benchmarks/eval_throughput.py --benchmark small --agent random --limit 6 --json
 
 By default it runs what a bare ``voronav eval`` runs: the default benchmark tier
@@ -20,8 +21,9 @@ results (ignoring wall_time_s).
 
 Start-up per worker (``startup``), each in a fresh process, median over the turns: how long
 a worker takes from its start until it can take its first episode, ``ready_s`` (forked, the
-backend's default here: the agent comes built from its parent, which took
-``parent_build_s``; spawned: it imports voronav and builds its own), and what its first
+backend's default here: the agent comes built from its parent, with the models it loads
+lazily loaded, which took ``parent_build_s``; spawned: it imports voronav and builds its
+own), and what its first
 episode pays on top for what the agent loads lazily (the sentence model at the first
 decision), ``first_episode_extra_s``: that episode's wall seconds minus those of the same
 episode run again right after.
@@ -169,13 +171,15 @@ def _measure_startup(runner, houses, episode) -> dict:
 
 
 def _startup_probe(runner, houses, episode, results) -> None:
+    from voronav.eval.parallel import _build_agent
+
     house = next(h for h in houses if h.id == episode.scene_id)
     queue = multiprocessing.get_context("spawn").Queue()
     measured = {}
     for method in ("fork", "spawn"):
         ctx = multiprocessing.get_context(method)
         started = time.perf_counter()
-        agent = runner.make_agent() if method == "fork" else None  # as voronav.eval.parallel.run_processes
+        agent = _build_agent(runner) if method == "fork" else None  # as voronav.eval.parallel.run_processes
         built = time.perf_counter()
         worker = ctx.Process(target=_startup_worker, args=(runner, agent, house, episode, queue, built))
         worker.start()

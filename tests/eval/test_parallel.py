@@ -1,7 +1,9 @@
 """Worker processes: episodes dispatched one at a time, each recorded exactly once and equal to a
 local run's, resumable; a run that makes no progress stops."""
 
+import dataclasses
 import json
+import os
 import subprocess
 import sys
 import time
@@ -78,3 +80,31 @@ def test_an_interrupted_parallel_run_resumes_without_repeats(settings, bench, tm
     assert len({result_key(r) for r in records}) == len(records) == len(episodes)
     evaluate(wander_runner(settings), houses, episodes, tmp_path / "one.jsonl", progress=False)
     assert strip_time(records) == strip_time(read_results(tmp_path / "one.jsonl"))
+
+
+class LazyModelAgent(WanderAgent):
+    """Loads a "model" at its first step unless ``load_models`` ran before; its records carry
+    the id of the process that loaded it (in ``llm_tokens``)."""
+
+    model_pid = None
+
+    def load_models(self):
+        self.model_pid = os.getpid()
+
+    def act(self, obs):
+        if self.model_pid is None:
+            self.model_pid = os.getpid()
+        return super().act(obs)
+
+    def stats(self):
+        return dataclasses.replace(super().stats(), llm_tokens=self.model_pid)
+
+
+@pytest.mark.parametrize("start_method, loaded_in_parent", [("fork", True), ("spawn", False)])
+def test_forked_workers_inherit_the_models_their_parent_loaded(settings, bench, start_method, loaded_in_parent):
+    houses, episodes = bench
+    runner = EpisodeRunner("lazy", settings, seed=5, factory=LazyModelAgent)
+    records = list(run_processes(runner, [(houses[0], episodes[:2]), (houses[1], episodes[2:4])], 2,
+                                 start_method=start_method))
+    assert len(records) == 4
+    assert all((r["llm_tokens"] == os.getpid()) == loaded_in_parent for r in records)

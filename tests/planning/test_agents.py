@@ -65,3 +65,25 @@ def test_every_agent_name_is_built_and_unknown_names_are_refused():
         assert agent.name == name
     with pytest.raises(ValueError, match="unknown agent"):
         make_agent("teleport", settings)
+
+
+def test_load_models_loads_the_sentence_model_of_a_scorer_once_and_agents_without_one_nothing(monkeypatch):
+    """What a forked worker inherits: ``load_models`` loads the scorer's model now, and the
+    first score then uses it instead of loading one."""
+    import voronav.reasoning.embedding_scorer as es
+
+    loaded = []
+
+    class Encoder:
+        def encode(self, sentences, batch_size=32, normalize_embeddings=False):
+            return np.ones((len(sentences), 4), np.float32) / 2.0
+
+    monkeypatch.setattr(es, "load_sentence_model", lambda path, device="cpu": loaded.append(path) or Encoder())
+    settings = load_settings(None, SMALL)
+    agent = make_agent("voronav", settings)
+    assert loaded == []  # lazily loaded: building the agent loads nothing
+    agent.load_models()
+    assert len(loaded) == 1 and isinstance(agent.selector.scorer.encoder, Encoder)
+    assert len(loaded) == 1
+    make_agent("voronoi", settings).load_models()  # no scorer: nothing to load
+    assert len(loaded) == 1

@@ -5,8 +5,9 @@ Each backend takes a picklable ``runner`` (:class:`voronav.eval.runner.EpisodeRu
 offers ``make_agent()`` and ``run_house(house, episodes, agent)``, which yields one result
 dict per episode) and a list of (house, episodes) chunks, and returns an iterator over the
 results in completion order. A worker keeps one agent for all its chunks (forked worker
-processes inherit the one their parent built) and builds one env per chunk; worker
-processes and Ray actors take one episode at a time. Closing the iterator (or an interrupt
+processes inherit the one their parent built, with the models it loads: an agent may offer
+``load_models()``, which loads now what it would otherwise load at its first decision) and
+builds one env per chunk; worker processes and Ray actors take one episode at a time. Closing the iterator (or an interrupt
 while waiting on it) stops the workers; results already yielded are kept.
 
 Ray is an optional dependency (``pip install 'voronav[ray]'``), imported only by
@@ -102,9 +103,18 @@ def _episode_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
 
 
 def _build_agent(runner):
-    """The agent forked workers inherit; WorkerError, as from a spawned worker, when it cannot be built."""
+    """The agent forked workers inherit, with the models it would otherwise load at its first
+    decision (``agent.load_models()``, where it has one) loaded here: each worker loading its
+    own sentence model took 12-15 s of a busy 2-core machine (docs/performance.md). Loading
+    reads weights and runs no computation, so it starts no OpenMP thread pool for the fork to
+    break, and the libraries size their pools from the variables :func:`_threads_per_worker`
+    set, as in a worker's own import. WorkerError, as from a spawned worker, when it fails."""
     try:
-        return runner.make_agent()
+        agent = runner.make_agent()
+        load = getattr(agent, "load_models", None)
+        if callable(load):
+            load()
+        return agent
     except Exception:
         raise WorkerError(f"a worker process could not build the agent:\n{traceback.format_exc()}") from None
 
@@ -122,9 +132,9 @@ def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method
     """Results of all chunks from ``workers`` processes, each episode a task of its own,
     taken by whichever worker is free. ``start_method``: "fork" (the agent is built once, here,
     and the workers inherit it), "spawn" or "forkserver" (each worker builds its own, and no
-    native library state is copied into it); default :func:`default_start_method`. Either way
-    the models an agent loads lazily (the sentence model, at its first decision) load in each
-    worker. Raises WorkerError when the agent cannot be built or the workers die with
+    native library state is copied into it); default :func:`default_start_method`. Forked
+    workers also inherit the models the agent loads lazily (:func:`_build_agent`);
+    spawned ones load them at their first decision. Raises WorkerError when the agent cannot be built or the workers die with
     episodes left, StalledError when no episode finishes for
     ``runner.settings.eval.stall_timeout_s``."""
     if not chunks:

@@ -180,6 +180,18 @@ class Navigator:
         them each episode (:meth:`grant_oracle`) and marks its results ``privileged``."""
         return bool(getattr(getattr(self.selector, "scorer", None), "privileged", False))
 
+    def load_models(self) -> None:
+        """Load now what the agent would load at its first decision (an embedding scorer's
+        sentence model), so that worker processes forked afterwards inherit it instead of each
+        loading its own (:func:`voronav.eval.parallel.run_processes`)."""
+        scorer = getattr(self.selector, "scorer", None)
+        if scorer is None:
+            return
+        from voronav.reasoning.embedding_scorer import EmbeddingScorer
+
+        if isinstance(scorer, EmbeddingScorer):
+            scorer.encoder  # noqa: B018 (the property loads the model)
+
     def grant_oracle(self, oracle) -> None:
         """Hand the episode's :class:`voronav.sim.goals.GoalOracle` to a privileged scorer."""
         self.selector.scorer.set_oracle(oracle)
