@@ -55,7 +55,7 @@ def explored_crop(explored: np.ndarray, agent_rc: tuple[int, int], margin_cells:
     rows = np.flatnonzero(explored.any(axis=1))
     if rows.size == 0:
         return None
-    cols = np.flatnonzero(explored.any(axis=0))
+    cols = np.flatnonzero(explored[rows[0] : rows[-1] + 1].any(axis=0))  # only the rows with explored cells
     r_lo, r_hi, c_lo, c_hi = rows[0], rows[-1], cols[0], cols[-1]
     h, w = explored.shape
     ar, ac = agent_rc

@@ -18,6 +18,8 @@ A node may be both a neighbor and exploratory (or the agent node and exploratory
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import networkx as nx
 import numpy as np
 from skimage.draw import line
@@ -42,12 +44,12 @@ def _sees(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
     return bool(free[rr, cc].all())
 
 
-def agent_node(graph: nx.MultiGraph, agent_rc: tuple[int, int], free: np.ndarray) -> int | None:
-    """The agent node (see module doc); None for an empty graph. ``free`` (h, w) bool."""
-    if graph.number_of_nodes() == 0:
+def agent_node(ids: Sequence[int], rc: np.ndarray, agent_rc: tuple[int, int], free: np.ndarray) -> int | None:
+    """The agent node (see module doc) among nodes ``ids`` at cells ``rc`` (n, 2) int; None
+    when there are none. ``free`` (h, w) bool. Nearer nodes first, equal distances by id."""
+    if len(ids) == 0:
         return None
-    ids = np.array(list(graph.nodes))
-    rc = np.array([graph.nodes[n]["rc"] for n in ids])
+    ids = np.asarray(ids)
     order = np.lexsort((ids, np.hypot(rc[:, 0] - agent_rc[0], rc[:, 1] - agent_rc[1])))
     for i in order:
         if _sees(free, agent_rc, tuple(rc[i])):

@@ -88,6 +88,30 @@ class _Assembly:
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
+class _NodeTable:
+    """What the nodes of one reduced graph give every RVG extracted from it, computed once
+    per graph (consecutive extractions often share it, see :class:`GraphCache`): graph ids in
+    raster order of their cells (``order``, the RVG's ids), their work cells ``rc`` (n, 2)
+    int, full-map cells ``cells`` (n, 2) int, degrees, clearances (metres) and the
+    exploratory nodes (graph ids)."""
+
+    order: tuple[int, ...]
+    rc: np.ndarray
+    cells: np.ndarray
+    degree: tuple[int, ...]
+    clearance_m: tuple[float, ...]
+    exploratory: frozenset[int]
+
+    @staticmethod
+    def build(graph: nx.MultiGraph, factor: int, origin: tuple[int, int], work_cell_m: float) -> _NodeTable:
+        order = tuple(sorted(graph.nodes, key=lambda n: graph.nodes[n]["rc"]))
+        rc = np.array([graph.nodes[n]["rc"] for n in order], dtype=np.int64).reshape(-1, 2)
+        return _NodeTable(order, rc, map_cell(rc, factor) + np.asarray(origin), tuple(graph.degree(n) for n in order),
+                          tuple(graph.nodes[n]["clearance"] * work_cell_m for n in order),
+                          frozenset(exploratory_nodes(graph)))
+
+
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class RVG:
     """Result of ``extract_rvg``.
 
@@ -229,6 +253,7 @@ class GraphCache:
     config: RVGConfig | None = None
     skeleton: np.ndarray | None = None
     graph: nx.MultiGraph | None = None
+    table: _NodeTable | None = None  # the nodes of ``graph``, built at its first extraction
     hits: int = 0  # extractions that reused the graph (for profiling and tests)
 
     def free_space(self, origin: tuple[int, int], explored: np.ndarray, obstacle: np.ndarray,
@@ -256,8 +281,14 @@ class GraphCache:
             self.hits += 1
             return self.skeleton, self.graph
         self.skeleton, self.graph = _reduced_graph(free, frontier, work)
-        self.origin, self.free, self.frontier, self.config = origin, free, frontier, work
+        self.origin, self.free, self.frontier, self.config, self.table = origin, free, frontier, work, None
         return self.skeleton, self.graph
+
+    def node_table(self, graph: nx.MultiGraph, factor: int, work: RVGConfig) -> _NodeTable:
+        """The :class:`_NodeTable` of ``graph``, the graph :meth:`reduced_graph` returned last."""
+        if self.table is None:
+            self.table = _NodeTable.build(graph, factor, self.origin, work.cell_m)
+        return self.table
 
     def inflated(self, obstacle: np.ndarray, crop: Crop, radius_cells: float) -> np.ndarray:
         """``inflate(obstacle[crop.slices], radius_cells)``: the crop of the whole map's
@@ -306,18 +337,17 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
         skeleton, graph = cache.reduced_graph((crop.row0, crop.col0), space.free, space.frontier, work)
     moved = space.agent_rc != local_agent
     full_agent = tuple(int(v) for v in map_cell(space.agent_rc, f) + origin) if moved else agent_rc
-    agent = agent_node(graph, space.agent_rc, space.free)
+    table = (_NodeTable.build(graph, f, (crop.row0, crop.col0), work.cell_m) if cache is None
+             else cache.node_table(graph, f, work))
+    agent = agent_node(table.order, table.rc, space.agent_rc, space.free)
     neighbors = set(graph.neighbors(agent)) - {agent} if agent is not None else set()
-    exploratory = exploratory_nodes(graph)
+    exploratory = table.exploratory
 
     # Ids in raster order of the nodes' cells, so that equal maps give equal ids.
-    order = sorted(graph.nodes, key=lambda n: graph.nodes[n]["rc"])
-    new_id = {n: i for i, n in enumerate(order)}
-    nodes = []
-    for n in order:
-        row, col = (int(v) for v in map_cell(graph.nodes[n]["rc"], f) + origin)
-        nodes.append(RVGNode(new_id[n], row, col, node_role(n, agent, neighbors, exploratory), n in exploratory,
-                             graph.degree(n), graph.nodes[n]["clearance"] * work.cell_m))
-    return RVG(tuple(nodes), None if agent is None else new_id[agent], tuple(sorted(new_id[n] for n in neighbors)),
+    new_id = {n: i for i, n in enumerate(table.order)}
+    nodes = tuple(RVGNode(i, row, col, node_role(n, agent, neighbors, exploratory), n in exploratory, degree, clearance)
+                  for i, (n, (row, col), degree, clearance)
+                  in enumerate(zip(table.order, table.cells.tolist(), table.degree, table.clearance_m)))
+    return RVG(nodes, None if agent is None else new_id[agent], tuple(sorted(new_id[n] for n in neighbors)),
                skeleton, space.free, (crop.row0, crop.col0), shape, full_agent, config.cell_m, f,
-               _Assembly(graph, tuple(order), agent, frozenset(exploratory), work.cell_m))
+               _Assembly(graph, table.order, agent, exploratory, work.cell_m))
