@@ -26,7 +26,8 @@ lazily loaded, which took ``parent_build_s``; spawned: it imports voronav and bu
 own), and what its first
 episode pays on top for what the agent loads lazily (the sentence model at the first
 decision), ``first_episode_extra_s``: that episode's wall seconds minus those of the same
-episode run again right after.
+episode run again right after (which also finds its texts' embeddings cached). The probe
+workers' thread pools are sized as in a run with the largest worker count.
 """
 
 from __future__ import annotations
@@ -100,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     # any scoring), so that its first run loads what the agent loads lazily.
     probe = min(results[0], key=lambda r: (r["decisions"] < 2, r["steps"]))
     probe_episode = next(ep for ep in episodes if (ep.scene_id, ep.episode_id) == (probe["scene_id"], probe["episode_id"]))
-    startup = _startup_medians([_measure_startup(runner, houses, probe_episode) for _ in range(args.repeats)])
+    startup = _startup_medians([_measure_startup(runner, houses, probe_episode, max(counts))
+                                for _ in range(args.repeats)])
     runs = []
     for workers in counts:
         wall = statistics.median(t for t, _ in timed[workers])
@@ -158,31 +160,36 @@ def _evaluate(runner, houses, episodes, out: Path, workers: int) -> None:
     evaluate(runner, houses, episodes, out, workers=workers, progress=False)
 
 
-def _measure_startup(runner, houses, episode) -> dict:
-    """Start-up of one forked and one spawned worker, measured in a process of its own (as
-    bare as a `voronav eval`); see the module docstring."""
+def _measure_startup(runner, houses, episode, workers: int) -> dict:
+    """Start-up of one forked and one spawned worker of a run with ``workers`` workers (their
+    thread pools sized as that run sizes them), measured in a process of its own (as bare as
+    a `voronav eval`); see the module docstring."""
     spawn = multiprocessing.get_context("spawn")
     results = spawn.Queue()
-    probe = spawn.Process(target=_startup_probe, args=(runner, houses, episode, results))
+    probe = spawn.Process(target=_startup_probe, args=(runner, houses, episode, results, workers))
     probe.start()
     measured = results.get()
     probe.join()
     return measured
 
 
-def _startup_probe(runner, houses, episode, results) -> None:
-    from voronav.eval.parallel import _build_agent
+def _startup_probe(runner, houses, episode, results, workers: int) -> None:
+    from voronav.eval.parallel import _build_agent, _threads_per_worker
 
     house = next(h for h in houses if h.id == episode.scene_id)
     queue = multiprocessing.get_context("spawn").Queue()
     measured = {}
     for method in ("fork", "spawn"):
         ctx = multiprocessing.get_context(method)
-        started = time.perf_counter()
-        agent = _build_agent(runner) if method == "fork" else None  # as voronav.eval.parallel.run_processes
-        built = time.perf_counter()
-        worker = ctx.Process(target=_startup_worker, args=(runner, agent, house, episode, queue, built))
-        worker.start()
+        # Thread pools as voronav.eval.parallel.run_processes sizes them: with a pool per CPU
+        # the probe's forked worker spent 3.6 s more on its first episode at load 8 (idle
+        # OpenMP threads spinning), against 0.5 s with one thread.
+        with _threads_per_worker(workers):
+            started = time.perf_counter()
+            agent = _build_agent(runner) if method == "fork" else None
+            built = time.perf_counter()
+            worker = ctx.Process(target=_startup_worker, args=(runner, agent, house, episode, queue, built))
+            worker.start()
         ready, cold, warm = queue.get()
         worker.join()
         measured[method] = {"ready_s": ready, "first_episode_extra_s": cold - warm}
