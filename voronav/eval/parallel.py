@@ -7,8 +7,9 @@ dict per episode) and a list of (house, episodes) chunks, and returns an iterato
 results in completion order. A worker keeps one agent for all its chunks (forked worker
 processes inherit the one their parent built, with the models it loads: an agent may offer
 ``load_models()``, which loads now what it would otherwise load at its first decision) and
-builds one env per chunk; worker processes and Ray actors take one episode at a time. Closing the iterator (or an interrupt
-while waiting on it) stops the workers; results already yielded are kept.
+builds one env per chunk; worker processes and Ray actors take one episode at a time.
+Closing the iterator (or an interrupt while waiting on it) stops the workers; results
+already yielded are kept.
 
 Ray is an optional dependency (``pip install 'voronav[ray]'``), imported only by
 :func:`run_ray`. The Ray workers must be able to import voronav (and any agent factory
@@ -133,9 +134,9 @@ def run_processes(runner, chunks: Sequence[Chunk], workers: int, *, start_method
     taken by whichever worker is free. ``start_method``: "fork" (the agent is built once, here,
     and the workers inherit it), "spawn" or "forkserver" (each worker builds its own, and no
     native library state is copied into it); default :func:`default_start_method`. Forked
-    workers also inherit the models the agent loads lazily (:func:`_build_agent`);
-    spawned ones load them at their first decision. Raises WorkerError when the agent cannot be built or the workers die with
-    episodes left, StalledError when no episode finishes for
+    workers also inherit the models the agent loads lazily (:func:`_build_agent`); spawned
+    ones load them at their first decision. Raises WorkerError when the agent cannot be
+    built or the workers die with episodes left, StalledError when no episode finishes for
     ``runner.settings.eval.stall_timeout_s``."""
     if not chunks:
         return
