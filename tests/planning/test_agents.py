@@ -84,6 +84,6 @@ def test_load_models_loads_the_sentence_model_of_a_scorer_once_and_agents_withou
     assert loaded == []  # lazily loaded: building the agent loads nothing
     agent.load_models()
     assert len(loaded) == 1 and isinstance(agent.selector.scorer.encoder, Encoder)
-    assert len(loaded) == 1
+    assert len(loaded) == 1  # reading the loaded encoder loads nothing more
     make_agent("voronoi", settings).load_models()  # no scorer: nothing to load
     assert len(loaded) == 1
