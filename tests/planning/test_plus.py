@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tests.planning.test_navigation_fixes import navigator
 from voronav.geometry.pose import Pose
 from voronav.planning.navigator import Subgoal
 from voronav.planning.plus import (
+    PlusConfig,
     blend_gain,
     lookaround_turns,
     sector_unexplored_m2,
     unexplored_near,
+    within_gain_band,
 )
 from voronav.sim.actions import Action
 
@@ -133,3 +136,14 @@ def test_continuation_outranks_the_gain_between_neighbors_equal_on_exploration_a
         assert goal.log["P"][:2] == [2.0, 2.0] and goal.log["C"][:2] == [1.0, 1.0]  # L decides
         toward[on] = goal.toward
     assert toward[True][1] < 70 < toward[False][1]  # the route under way, or the larger gain without
+
+
+def test_semantics_choose_only_among_neighbors_with_about_the_best_gain():
+    semantic = np.array([1.0, 0.2, 0.6])
+    gain = np.array([10.0, 100.0, 60.0])
+    # the nook (a tenth of the best gain) loses its L; the others keep theirs
+    np.testing.assert_allclose(within_gain_band(semantic, gain, 0.5), [0.0, 0.2, 0.6])
+    np.testing.assert_allclose(within_gain_band(semantic, gain, 1.0), semantic)  # band 1: all keep L
+    np.testing.assert_allclose(within_gain_band(semantic, np.zeros(3), 0.5), semantic)  # no gain anywhere
+    with pytest.raises(ValueError, match="semantic_gain_band"):
+        PlusConfig(semantic_gain_band=1.5)

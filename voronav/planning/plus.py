@@ -83,6 +83,9 @@ class PlusConfig:
     semantic_override: bool = False
     semantic_min_ratio: float = 1.1  # max L over mean L must reach this ...
     semantic_min_spread: float = 0.06  # ... and the standard deviation of L this (both read off 67 decisions of 12 dev episodes)
+    # L counts only for neighbors whose unexplored gain G is within this fraction of the best
+    # (0: for all): a wrong L then cannot send the agent into a nook (within_gain_band).
+    semantic_gain_band: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("sector_radius_m", "sector_min_unexplored_m2", "gain_radius_m"):
@@ -90,6 +93,8 @@ class PlusConfig:
                 raise ValueError(f"PlusConfig.{name} must be > 0, got {getattr(self, name)!r}")
         if not self.semantic_min_ratio >= 1:
             raise ValueError(f"PlusConfig.semantic_min_ratio must be >= 1, got {self.semantic_min_ratio!r}")
+        if not 0 <= self.semantic_gain_band <= 1:
+            raise ValueError(f"PlusConfig.semantic_gain_band must be in [0, 1], got {self.semantic_gain_band!r}")
         if not self.semantic_min_spread >= 0:
             raise ValueError(f"PlusConfig.semantic_min_spread must be >= 0, got {self.semantic_min_spread!r}")
         for name in ("gain_weight", "continuation_weight"):
@@ -153,6 +158,18 @@ def blend_gain(semantic: np.ndarray | None, gain_cells: np.ndarray, weight: floa
     ``semantic`` is None. All (n,)."""
     gain = np.asarray(gain_cells, dtype=float)
     return _blend(semantic, gain / gain.max() if gain.size and gain.max() > 0 else np.zeros_like(gain), weight)
+
+
+def within_gain_band(semantic: np.ndarray, gain_cells: np.ndarray, band: float) -> np.ndarray:
+    """L (n,) with 0 for the neighbors whose unexplored gain (n,) is below (1 - ``band``) times
+    the largest: semantics choose only among neighbors that lead to about as much unexplored
+    space as the best. With an oracle right two times in three, an unrestricted L lost SPL: a
+    wrong L outweighed the gain and sent the agent into small spaces (docs/results.md)."""
+    semantic = np.nan_to_num(np.asarray(semantic, dtype=float))
+    gain = np.asarray(gain_cells, dtype=float)
+    if gain.size == 0 or gain.max() <= 0:
+        return semantic
+    return np.where(gain >= (1.0 - band) * gain.max(), semantic, 0.0)
 
 
 def blend_continuation(semantic: np.ndarray | None, continues: np.ndarray, weight: float) -> np.ndarray:

@@ -17,7 +17,14 @@ from voronav.graph.rvg import RVG, ExploratoryPath, GraphCache, extract_rvg
 from voronav.planning.decision import Decision, decide
 from voronav.planning.frontier import frontier_clusters, frontier_mask
 from voronav.planning.navigator import SelectionContext, Subgoal
-from voronav.planning.plus import PlusConfig, blend_continuation, blend_gain, semantic_is_decisive, unexplored_near
+from voronav.planning.plus import (
+    PlusConfig,
+    blend_continuation,
+    blend_gain,
+    semantic_is_decisive,
+    unexplored_near,
+    within_gain_band,
+)
 from voronav.planning.scoring import (
     NeighborContext,
     PathObjectInfo,
@@ -327,6 +334,8 @@ class VoronoiSelector:
             gain = [unexplored_near(explored, obstacle, np.array([(rvg.node(p.target).row, rvg.node(p.target).col)
                                                                   for p in open_paths[n]], dtype=int).reshape(-1, 2),
                                     radius) for n in neighbors]
+            if semantic is not None and self.plus.semantic_gain_band > 0:
+                semantic = within_gain_band(semantic, np.array(gain), self.plus.semantic_gain_band)
             semantic = blend_gain(semantic, np.array(gain), self.plus.gain_weight)
         if self.plus is not None and self.plus.continue_exploration:
             continues = [any(self._continues(ctx, rvg, p) for p in open_paths[n]) for n in neighbors]
