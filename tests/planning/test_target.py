@@ -55,8 +55,11 @@ def test_a_false_positive_seen_once_is_dropped_after_a_close_look():
     # Farther than close_range_m a frame without it says nothing ...
     t.observe(*frame(False, 3.5), TARGET, facing(0.0, 0.5, obj))
     assert candidate.close_misses == 0 and not candidate.dropped
-    # ... from close by, with the place in view and nothing in front, it counts against it.
-    assert t.observe(*frame(False, 1.2), TARGET, facing(0.0, 2.8, obj)) == []
+    # ... from close by, with the place in view and nothing in front, it counts against it:
+    # dropped at the close_misses-th such look.
+    for k in range(t.config.close_misses - 1):
+        assert t.observe(*frame(False, 1.2), TARGET, facing(0.05 * k, 2.8, obj)) == []
+    assert candidate.close_misses == t.config.close_misses - 1 and not candidate.dropped
     dropped = t.observe(*frame(False, 1.2), TARGET, facing(0.1, 2.8, obj))
     assert dropped == [candidate] and candidate.dropped
     # A later detection at the same place joins the dropped candidate: it is not chased again.
@@ -86,6 +89,21 @@ def test_low_confidence_views_do_not_confirm_and_occluded_close_looks_do_not_cou
     # close by, but a wall 0.4 m ahead hides the place: no evidence either way
     t.observe(*frame(False, 0.6), TARGET, facing(0.0, 2.5, obj))
     assert candidate.close_misses == 0
+
+
+def test_a_close_detection_outweighs_hit_weight_close_misses():
+    # A true object the detector misses from close by as often as it finds it is kept and
+    # confirmed; with detections and misses counted alike (hit_weight 1) it is dropped.
+    obj = (0.0, 3.0)
+    looks = [True, False, False, True, False, False]
+    for weight, kept in ((2.5, True), (1.0, False)):
+        t = tracker(hit_weight=weight, close_misses=2)
+        t.observe(*frame(True, 3.0, 0.5), TARGET, facing(0.0, 0.0, obj))
+        for k, detected in enumerate(looks):
+            t.observe(*frame(detected, 1.5, 0.5), TARGET, facing(0.02 * k, 1.5, obj))
+        (candidate,) = t.candidates
+        assert (candidate.close_hits, candidate.close_misses) == ((2, 4) if kept else (1, 2))
+        assert candidate.dropped != kept and candidate.confirmed(t.config) == kept
 
 
 def test_two_objects_farther_apart_than_the_merge_radius_stay_two_candidates():
@@ -157,7 +175,7 @@ def test_close_looks_read_only_the_sampled_pixels():
     obj = (0.0, 4.0)
     labels, conf, depth = frame(True, 4.0, 0.45)
     t.observe(labels, conf, depth, TARGET, facing(0.0, 0.0, obj))
-    for x in (0.0, 0.1):
+    for x in (0.0, 0.05, 0.1, 0.15):
         labels, conf, depth = frame(False, 1.2)
         sparse = np.zeros_like(depth)
         sparse[2::4, 2::4] = depth[2::4, 2::4]

@@ -9,11 +9,13 @@ threshold that lands on the map is the goal, and the agent stops on arrival.
 candidate object (a place on the floor, within ``merge_radius_m``), whose evidence
 accumulates over frames: the confidence of each view that detected it, and from close by
 (``close_range_m``) the views that detected it and those that had it in the frame but did
-not. A candidate is confirmed by ``confirm_views`` views of mean confidence at least
-``confirm_confidence``, or by more close detections than close misses (at least
-``confirm_close_hits``); it is dropped, and marked on the map so that it is not chased
-again, when close looks fail more often than they succeed (at least ``close_misses``
-times), or when ``max_verify_steps`` steps at it settle nothing. The agent stops only at a
+not. A close detection weighs ``hit_weight`` close misses: a true object is missed from
+close by about as often as it is detected, a false one is hardly ever detected there. A
+candidate is confirmed by ``confirm_views`` views of mean confidence at least
+``confirm_confidence``, or by at least ``confirm_close_hits`` close detections that
+outweigh its close misses; it is dropped, and marked on the map so that it is not chased
+again, when its close misses (at least ``close_misses``) outweigh its close detections, or
+when ``max_verify_steps`` steps at it settle nothing. The agent stops only at a
 confirmed candidate; arrived at an unconfirmed one, it turns to keep it in view until it
 is confirmed or dropped.
 """
@@ -51,7 +53,16 @@ class TargetConfig:
     confirm_confidence: float = 0.6
     confirm_close_hits: int = 2
     close_range_m: float = 2.0
-    close_misses: int = 2
+    # How much one close detection outweighs one close miss, the ratio of their log-likelihood
+    # ratios: a true object is detected from close by with recall about 0.55 (0.62 / 0.38 for
+    # large / medium objects within 2 m, benchmarks/calibration_check.py), a look-alike about
+    # 0.1 (the calibrated detector's close confusion rate): log(0.55 / 0.1) / -log(0.45 / 0.9)
+    # = 2.5. 1 counts them alike (the first version of this mode).
+    hit_weight: float = 2.5
+    # Close misses before a candidate with no close detection is dropped: each halves its odds
+    # (0.45 / 0.9 above), so 4 leave a true object 1 : 16 against a look-alike. The first
+    # version dropped after 2, which lost true objects the detector missed twice in a row.
+    close_misses: int = 4
     max_verify_steps: int = 12
     facing_deg: float = 15.0  # a candidate this close to straight ahead counts as faced
 
@@ -61,7 +72,7 @@ class TargetConfig:
         for name in ("min_confidence", "confirm_confidence"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"agent.target.{name} must be in [0, 1], got {getattr(self, name)!r}")
-        for name in ("merge_radius_m", "close_range_m", "facing_deg"):
+        for name in ("merge_radius_m", "close_range_m", "facing_deg", "hit_weight"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"agent.target.{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("confirm_views", "confirm_close_hits", "close_misses", "max_verify_steps"):
@@ -92,8 +103,13 @@ class Candidate:
         if self.dropped:
             return False
         by_views = len(self.confidences) >= config.confirm_views and self.fused_confidence >= config.confirm_confidence
-        close = self.close_hits >= config.confirm_close_hits and self.close_hits > self.close_misses
+        close = self.close_hits >= config.confirm_close_hits and self.close_evidence(config) > 0
         return by_views or close
+
+    def close_evidence(self, config: TargetConfig) -> float:
+        """Close detections weighed against close misses (``hit_weight`` misses each): > 0 for
+        it, < 0 against it."""
+        return config.hit_weight * self.close_hits - self.close_misses
 
 
 def frame_detections(labels: np.ndarray, confidence: np.ndarray, depth: np.ndarray, target: int,
@@ -187,7 +203,7 @@ class TargetTracker:
                 c.close_hits += close
             elif close and in_view(np.array([c.xz[0], c.height_m, c.xz[1]]), pose, self.camera, depth, self.stride):
                 c.close_misses += 1
-                if c.close_misses >= cfg.close_misses and c.close_misses > c.close_hits and not c.confirmed(cfg):
+                if c.close_misses >= cfg.close_misses and c.close_evidence(cfg) < 0 and not c.confirmed(cfg):
                     c.dropped = True
                     dropped.append(c)
         return dropped
