@@ -91,19 +91,27 @@ def test_low_confidence_views_do_not_confirm_and_occluded_close_looks_do_not_cou
     assert candidate.close_misses == 0
 
 
-def test_a_close_detection_outweighs_hit_weight_close_misses():
-    # A true object the detector misses from close by as often as it finds it is kept and
-    # confirmed; with detections and misses counted alike (hit_weight 1) it is dropped.
+def test_a_close_detection_outweighs_hit_weight_close_misses_but_confirming_takes_more():
     obj = (0.0, 3.0)
-    looks = [True, False, False, True, False, False]
-    for weight, kept in ((2.5, True), (1.0, False)):
+
+    def looked_at(weight: float, looks: list[bool]):
         t = tracker(hit_weight=weight, close_misses=2)
         t.observe(*frame(True, 3.0, 0.5), TARGET, facing(0.0, 0.0, obj))
         for k, detected in enumerate(looks):
             t.observe(*frame(detected, 1.5, 0.5), TARGET, facing(0.02 * k, 1.5, obj))
-        (candidate,) = t.candidates
-        assert (candidate.close_hits, candidate.close_misses) == ((2, 4) if kept else (1, 2))
-        assert candidate.dropped != kept and candidate.confirmed(t.config) == kept
+        return t.candidates[0], t.config
+
+    # Counted alike (hit_weight 1), one detection and two misses drop it.
+    candidate, _ = looked_at(1.0, [True, False, False])
+    assert (candidate.close_hits, candidate.close_misses) == (1, 2) and candidate.dropped
+    # Each detection worth 2.5 misses: two detections and four misses keep it, unconfirmed
+    # (the agent keeps looking) ...
+    candidate, config = looked_at(2.5, [True, False, False, True, False, False])
+    assert (candidate.close_hits, candidate.close_misses) == (2, 4)
+    assert not candidate.dropped and not candidate.confirmed(config)
+    # ... and it is confirmed once its close detections outnumber its close misses.
+    candidate, config = looked_at(2.5, [True, False, False, True, False, False, True, True, True])
+    assert (candidate.close_hits, candidate.close_misses) == (5, 4) and candidate.confirmed(config)
 
 
 def test_two_objects_farther_apart_than_the_merge_radius_stay_two_candidates():

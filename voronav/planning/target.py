@@ -9,13 +9,15 @@ threshold that lands on the map is the goal, and the agent stops on arrival.
 candidate object (a place on the floor, within ``merge_radius_m``), whose evidence
 accumulates over frames: the confidence of each view that detected it, and from close by
 (``close_range_m``) the views that detected it and those that had it in the frame but did
-not. A close detection weighs ``hit_weight`` close misses: a true object is missed from
-close by about as often as it is detected, a false one is hardly ever detected there. A
-candidate is confirmed by ``confirm_views`` views of mean confidence at least
+not. A candidate is confirmed by ``confirm_views`` views of mean confidence at least
 ``confirm_confidence``, or by at least ``confirm_close_hits`` close detections that
-outweigh its close misses; it is dropped, and marked on the map so that it is not chased
-again, when its close misses (at least ``close_misses``) outweigh its close detections, or
-when ``max_verify_steps`` steps at it settle nothing. The agent stops only at a
+outnumber its close misses. It is dropped, and marked on the map so that it is not chased
+again, when its close misses (at least ``close_misses``) outweigh its close detections,
+each of which weighs ``hit_weight`` misses (a true object is missed from close by about as
+often as it is detected, a false one is hardly ever detected there), or when
+``max_verify_steps`` steps at it settle nothing. Between the two (detected from close by,
+but not often enough) the agent keeps looking: stopping at a false target ends the
+episode, so confirming asks more than keeping. The agent stops only at a
 confirmed candidate; arrived at an unconfirmed one, it turns to keep it in view until it
 is confirmed or dropped.
 """
@@ -57,7 +59,8 @@ class TargetConfig:
     # ratios: a true object is detected from close by with recall about 0.55 (0.62 / 0.38 for
     # large / medium objects within 2 m, benchmarks/calibration_check.py), a look-alike about
     # 0.1 (the calibrated detector's close confusion rate): log(0.55 / 0.1) / -log(0.45 / 0.9)
-    # = 2.5. 1 counts them alike (the first version of this mode).
+    # = 2.5. 1 counts them alike (the first version of this mode). It protects candidates
+    # from being dropped only: confirming by close looks still takes more detections than misses.
     hit_weight: float = 2.5
     # Close misses before a candidate with no close detection is dropped: each halves its odds
     # (0.45 / 0.9 above), so 4 leave a true object 1 : 16 against a look-alike. The first
@@ -103,13 +106,13 @@ class Candidate:
         if self.dropped:
             return False
         by_views = len(self.confidences) >= config.confirm_views and self.fused_confidence >= config.confirm_confidence
-        close = self.close_hits >= config.confirm_close_hits and self.close_evidence(config) > 0
+        close = self.close_hits >= config.confirm_close_hits and self.close_hits > self.close_misses
         return by_views or close
 
-    def close_evidence(self, config: TargetConfig) -> float:
-        """Close detections weighed against close misses (``hit_weight`` misses each): > 0 for
-        it, < 0 against it."""
-        return config.hit_weight * self.close_hits - self.close_misses
+    def outweighed(self, config: TargetConfig) -> bool:
+        """Whether its close misses (at least ``close_misses``) outweigh its close detections,
+        each worth ``hit_weight`` misses: the drop rule."""
+        return self.close_misses >= config.close_misses and self.close_misses > config.hit_weight * self.close_hits
 
 
 def frame_detections(labels: np.ndarray, confidence: np.ndarray, depth: np.ndarray, target: int,
@@ -203,7 +206,7 @@ class TargetTracker:
                 c.close_hits += close
             elif close and in_view(np.array([c.xz[0], c.height_m, c.xz[1]]), pose, self.camera, depth, self.stride):
                 c.close_misses += 1
-                if c.close_misses >= cfg.close_misses and c.close_evidence(cfg) < 0 and not c.confirmed(cfg):
+                if c.outweighed(cfg) and not c.confirmed(cfg):
                     c.dropped = True
                     dropped.append(c)
         return dropped
