@@ -4,7 +4,7 @@ confirmed or dropped. Counts true objects dropped and false ones confirmed.
 
     PYTHONPATH=$PWD python benchmarks/candidate_audit.py [--limit 32] [--agent voronav-plus] [--set NAME=VALUE ...]
 
-The hard dev episodes with the calibrated detector, as docs/results_perception.md runs them
+The hard dev episodes with the calibrated detector, as docs/results.md (section "Perception results, second round") runs them
 (160x120 frames, map at full resolution, seed 0); ``--set`` as for ``voronav eval``.
 """
 

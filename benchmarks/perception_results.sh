@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduce docs/results_perception.md: the large-perception tier (calibrated detector) and
+# Reproduce docs/results.md (section "Perception results, second round"): the large-perception tier (calibrated detector) and
 # the first 32 hard dev episodes with the calibrated detector, for the five main agents and
 # the target-handling ablation (voronav-plus with the first drop rule and with the first
 # detection, voronav verifying); the held-out large homes for the five agents; then the
