@@ -62,8 +62,8 @@ class EmbeddingScorerConfig:
     on the same recorded decisions (benchmarks/scorer_agreement.py), its picks are the oracle's
     a little more often than chance on the large tier and at chance on the dev houses, and it
     did not change voronav-plus's SPL measurably: not the default (docs/results.md).
-    ``"rooms"`` infers the room type each piece of evidence (a path object, a clause of the farsight caption) belongs to by its similarity to ``rooms``
-    (softmax with ``room_temperature``), averages those beliefs over the neighbor's evidence,
+    ``"rooms"`` infers the room type each piece of evidence (a path object, a clause of the
+    farsight caption) belongs to by its similarity to ``rooms`` (softmax with ``room_temperature``), averages those beliefs over the neighbor's evidence,
     and scores how likely the target is in such rooms: sum_r belief(r) a(r) / max_r a(r), with
     a(r) the same softmax for "a {target}". A single telling object (a sink) moves the belief
     however long the rest of the list is; but MiniLM's room knowledge has gaps (a sofa reads as
