@@ -99,3 +99,10 @@ def test_opening_width_adds_the_erosion_back_to_the_fragment_span(width_cells):
     diagonal = np.eye(width_cells, dtype=int)
     assert opening_widths(ndi.label(diagonal, structure=np.ones((3, 3)))[0], 1, 0.1, 0.0)[0] == pytest.approx(
         ((width_cells - 1) * np.sqrt(2) + 1) * 0.1)
+
+
+@pytest.mark.parametrize("width_m, wide", [(0.7, False), (0.8, False), (1.2, True), (1.6, True)])
+def test_exploratory_nodes_say_whether_they_stand_at_a_wide_opening_or_only_at_a_passage(width_m, wide):
+    # openings of at least min_frontier_m (1 m) are wide; narrower ones are passages, still exploratory
+    ends = exploratory_in_corridor(corridor_rvg(corridor_map(width_m)))
+    assert len(ends) == 1 and ends[0].wide_opening is wide

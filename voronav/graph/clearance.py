@@ -21,13 +21,14 @@ class Surroundings:
 
     boundary: cKDTree | None  # non-free cells 8-adjacent to free space
     frontier: cKDTree | None  # frontier cells (unexplored, bordering free space)
+    wide: cKDTree | None = None  # the frontier cells in wide openings (not only passages)
 
     @staticmethod
-    def build(free: np.ndarray, frontier: np.ndarray) -> Surroundings:
-        """From free space and frontier masks (h, w) bool."""
+    def build(free: np.ndarray, frontier: np.ndarray, wide: np.ndarray | None = None) -> Surroundings:
+        """From free space, frontier and wide-opening frontier masks (h, w) bool."""
         border = dilate8(free) & ~free
-        b, f = np.argwhere(border), np.argwhere(frontier)
-        return Surroundings(cKDTree(b) if len(b) else None, cKDTree(f) if len(f) else None)
+        trees = [np.argwhere(m) for m in (border, frontier, frontier if wide is None else wide)]
+        return Surroundings(*(cKDTree(t) if len(t) else None for t in trees))
 
     def clearance(self, rc: np.ndarray) -> np.ndarray:
         """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest non-free cell (inf if none)."""
@@ -35,8 +36,10 @@ class Surroundings:
             return np.full(len(rc), np.inf)
         return self.boundary.query(rc)[0]
 
-    def frontier_distance(self, rc: np.ndarray) -> np.ndarray:
-        """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest frontier cell (inf if none)."""
-        if self.frontier is None:
+    def frontier_distance(self, rc: np.ndarray, wide: bool = False) -> np.ndarray:
+        """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest frontier cell (of a wide
+        opening with ``wide``); inf if none."""
+        tree = self.wide if wide else self.frontier
+        if tree is None:
             return np.full(len(rc), np.inf)
-        return self.frontier.query(rc)[0]
+        return tree.query(rc)[0]

@@ -76,11 +76,14 @@ class FreeSpace:
         ``min_frontier_m`` dropped.
     agent_rc: the agent's cell, moved onto ``free`` when it stood outside; None when no
         free component lies within ``agent_snap_m``.
+    wide: (h, w) bool, the part of ``frontier`` in wide openings (the first rule of
+        ``_frontier``), without the fragments kept only as passages.
     """
 
     free: np.ndarray
     frontier: np.ndarray
     agent_rc: tuple[int, int] | None
+    wide: np.ndarray
 
 
 def _snap(labels: np.ndarray, candidate: np.ndarray, rc: tuple[int, int], radius_cells: float) -> tuple[int, int] | None:
@@ -131,7 +134,7 @@ def free_space(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, 
         raw = remove_small_holes(raw, max_size=hole_cells)
     snap = config.cells(config.agent_snap_m)
     min_cells = config.area_cells(config.min_component_m2)
-    empty = FreeSpace(np.zeros_like(raw), np.zeros_like(raw), None)
+    empty = FreeSpace(np.zeros_like(raw), np.zeros_like(raw), None, np.zeros_like(raw))
     region, cell = _component_at(raw, agent_rc, snap, min_cells)
     if region is None:
         return empty
@@ -142,7 +145,8 @@ def free_space(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int, 
         free, cell = _component_at(smooth, agent_rc, snap, min_cells)
         if free is None:
             return empty
-    return FreeSpace(free, _frontier(region, explored, obstacle, config), cell)
+    frontier, wide = _frontier(region, explored, obstacle, config)
+    return FreeSpace(free, frontier, cell, wide)
 
 
 def _large_parts(mask: np.ndarray, min_cells: int, border_is_large: bool = False) -> np.ndarray:
@@ -161,14 +165,16 @@ def _large_parts(mask: np.ndarray, min_cells: int, border_is_large: bool = False
     return np.take(large, labels)
 
 
-def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray, config: RVGConfig) -> np.ndarray:
+def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray,
+              config: RVGConfig) -> tuple[np.ndarray, np.ndarray]:
     """Unexplored cells bordering ``region`` (free space eroded by the robot radius), in
     fragments that are either wide openings of at least ``min_frontier_m`` onto unexplored
     areas of at least ``min_unexplored_m2`` (pockets under furniture or between obstacle
     specks do not count), or passages: openings the robot can drive through (at least
     ``passage_width_m``) onto unexplored space of at least ``passage_unexplored_m2``, the
     size of a room or a hallway, whatever the clutter thresholds are. Areas reaching the
-    crop's border count as large (they go on outside it); widths are :func:`opening_widths`."""
+    crop's border count as large (they go on outside it); widths are :func:`opening_widths`.
+    Returns the frontier and its part kept by the first rule (wide openings)."""
     open_space = ~explored & ~obstacle & ~region
     border = dilate8(region) & open_space
     rules = ((config.min_frontier_m, config.area_cells(config.min_unexplored_m2)),
@@ -177,16 +183,17 @@ def _frontier(region: np.ndarray, explored: np.ndarray, obstacle: np.ndarray, co
     on_area = {cells: border & _large_parts(open_space, cells, border_is_large=True) for cells in {c for _, c in rules}}
     candidates = on_area[min(on_area)]
     if not candidates.any():
-        return candidates
+        return candidates, candidates
     labels, n = ndi.label(candidates, structure=EIGHT)
     widths = opening_widths(labels, n, config.cell_m, config.agent_radius_m)
-    keep = np.zeros(n + 1, dtype=bool)
+    kept = []
     for min_width, min_cells in rules:
-        large = on_area[min_cells]
         on_large = np.zeros(n + 1, dtype=bool)
-        on_large[np.unique(labels[large])] = True
-        keep[1:] |= on_large[1:] & (widths >= min_width - 1e-9)
-    return keep[labels]
+        on_large[np.unique(labels[on_area[min_cells]])] = True
+        keep = np.zeros(n + 1, dtype=bool)
+        keep[1:] = on_large[1:] & (widths >= min_width - 1e-9)
+        kept.append(keep)
+    return (kept[0] | kept[1])[labels], kept[0][labels]
 
 
 def opening_widths(labels: np.ndarray, n: int, cell_m: float, agent_radius_m: float) -> np.ndarray:

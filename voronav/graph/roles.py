@@ -29,9 +29,11 @@ from voronav.graph.clearance import Surroundings
 ROLES = ("agent", "neighbor", "exploratory", "ordinary")
 
 
-def near_frontier(rc: np.ndarray, clearance: np.ndarray, surroundings: Surroundings, margin_cells: float) -> np.ndarray:
-    """(n,) bool: frontier within ``clearance`` (n,) + ``margin_cells`` of cells ``rc`` (n, 2)."""
-    return surroundings.frontier_distance(rc) <= clearance + margin_cells
+def near_frontier(rc: np.ndarray, clearance: np.ndarray, surroundings: Surroundings, margin_cells: float,
+                  wide: bool = False) -> np.ndarray:
+    """(n,) bool: frontier (of a wide opening with ``wide``) within ``clearance`` (n,) +
+    ``margin_cells`` of cells ``rc`` (n, 2)."""
+    return surroundings.frontier_distance(rc, wide) <= clearance + margin_cells
 
 
 def exploratory_nodes(graph: nx.MultiGraph) -> set[int]:

@@ -39,7 +39,8 @@ from voronav.graph.work_grid import coarsen, map_cell, map_mask, map_path
 class RVGNode:
     """A node: ``id`` (0..n-1, in raster order), full-map cell (row, col), ``role`` (one of
     ``roles.ROLES``), ``exploratory`` flag (may be set whatever the role), ``degree``
-    (edges), ``clearance_m`` (distance to the nearest non-free cell)."""
+    (edges), ``clearance_m`` (distance to the nearest non-free cell), ``wide_opening``: an
+    exploratory node at a wide opening, not only at a passage (``free_space._frontier``)."""
 
     id: int
     row: int
@@ -48,6 +49,7 @@ class RVGNode:
     exploratory: bool
     degree: int
     clearance_m: float
+    wide_opening: bool = False
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
@@ -101,6 +103,7 @@ class _NodeTable:
     degree: tuple[int, ...]
     clearance_m: tuple[float, ...]
     exploratory: frozenset[int]
+    wide: frozenset[int]  # the exploratory nodes at wide openings
 
     @staticmethod
     def build(graph: nx.MultiGraph, factor: int, origin: tuple[int, int], work_cell_m: float) -> _NodeTable:
@@ -108,7 +111,8 @@ class _NodeTable:
         rc = np.array([graph.nodes[n]["rc"] for n in order], dtype=np.int64).reshape(-1, 2)
         return _NodeTable(order, rc, map_cell(rc, factor) + np.asarray(origin), tuple(graph.degree(n) for n in order),
                           tuple(graph.nodes[n]["clearance"] * work_cell_m for n in order),
-                          frozenset(exploratory_nodes(graph)))
+                          frozenset(exploratory := exploratory_nodes(graph)),
+                          frozenset(n for n in exploratory if graph.nodes[n]["near_wide"]))
 
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
@@ -210,15 +214,18 @@ def _node_props(surroundings: Surroundings, frontier_margin: float) -> Callable[
         cell = np.array([rc])
         clearance = surroundings.clearance(cell)
         return {"clearance": float(clearance[0]),
-                "near_frontier": bool(near_frontier(cell, clearance, surroundings, frontier_margin)[0])}
+                "near_frontier": bool(near_frontier(cell, clearance, surroundings, frontier_margin)[0]),
+                "near_wide": bool(near_frontier(cell, clearance, surroundings, frontier_margin, wide=True)[0])}
     return props
 
 
-def _reduced_graph(free: np.ndarray, frontier: np.ndarray, work: RVGConfig) -> tuple[np.ndarray, nx.MultiGraph]:
-    """GVD skeleton of ``free`` and its reduced graph with node attributes (all in work cells)."""
+def _reduced_graph(free: np.ndarray, frontier: np.ndarray, wide: np.ndarray,
+                   work: RVGConfig) -> tuple[np.ndarray, nx.MultiGraph]:
+    """GVD skeleton of ``free`` and its reduced graph with node attributes (all in work cells);
+    ``wide``: the frontier cells of wide openings."""
     skeleton = gvd_skeleton(free)
     graph = skeleton_graph(skeleton)
-    surroundings = Surroundings.build(free, frontier)
+    surroundings = Surroundings.build(free, frontier, wide)
     frontier_margin = work.cells(work.frontier_dist_m)
     if graph.number_of_nodes():
         ids = list(graph.nodes)
@@ -227,6 +234,8 @@ def _reduced_graph(free: np.ndarray, frontier: np.ndarray, work: RVGConfig) -> t
         near = near_frontier(cells, clearance, surroundings, frontier_margin)
         nx.set_node_attributes(graph, dict(zip(ids, clearance.tolist())), "clearance")
         nx.set_node_attributes(graph, dict(zip(ids, near.tolist())), "near_frontier")
+        wide_near = near_frontier(cells, clearance, surroundings, frontier_margin, wide=True)
+        nx.set_node_attributes(graph, dict(zip(ids, wide_near.tolist())), "near_wide")
     reduce_graph(graph, work.cells(work.prune_length_m), work.cells(work.merge_dist_m),
                  _node_props(surroundings, frontier_margin))
     return skeleton, graph
@@ -250,6 +259,7 @@ class GraphCache:
     origin: tuple[int, int] | None = None
     free: np.ndarray | None = None
     frontier: np.ndarray | None = None
+    wide: np.ndarray | None = None
     config: RVGConfig | None = None
     skeleton: np.ndarray | None = None
     graph: nx.MultiGraph | None = None
@@ -267,21 +277,22 @@ class GraphCache:
         if (last is not None and last.agent_rc is not None and inputs[0] == origin and inputs[3] == work
                 and 0 <= r < last.free.shape[0] and 0 <= c < last.free.shape[1] and last.free[r, c]
                 and np.array_equal(explored, inputs[1]) and np.array_equal(obstacle, inputs[2])):
-            return FreeSpace(last.free, last.frontier, (r, c))
+            return FreeSpace(last.free, last.frontier, (r, c), last.wide)
         self.space = free_space(explored, obstacle, agent_rc, work)
         self.space_inputs = (origin, explored.copy(), obstacle.copy(), work)  # copies: coarsen may return views
         return self.space
 
-    def reduced_graph(self, origin: tuple[int, int], free: np.ndarray, frontier: np.ndarray,
+    def reduced_graph(self, origin: tuple[int, int], free: np.ndarray, frontier: np.ndarray, wide: np.ndarray,
                       work: RVGConfig) -> tuple[np.ndarray, nx.MultiGraph]:
-        """``_reduced_graph(free, frontier, work)``, reused when all its inputs are unchanged."""
+        """``_reduced_graph(free, frontier, wide, work)``, reused when all its inputs are unchanged."""
         if (self.graph is not None and origin == self.origin and work == self.config
                 and (free is self.free or np.array_equal(free, self.free))
-                and (frontier is self.frontier or np.array_equal(frontier, self.frontier))):
+                and (frontier is self.frontier or np.array_equal(frontier, self.frontier))
+                and (wide is self.wide or np.array_equal(wide, self.wide))):
             self.hits += 1
             return self.skeleton, self.graph
-        self.skeleton, self.graph = _reduced_graph(free, frontier, work)
-        self.origin, self.free, self.frontier, self.config, self.table = origin, free, frontier, work, None
+        self.skeleton, self.graph = _reduced_graph(free, frontier, wide, work)
+        self.origin, self.free, self.frontier, self.wide, self.config, self.table = origin, free, frontier, wide, work, None
         return self.skeleton, self.graph
 
     def node_table(self, graph: nx.MultiGraph, factor: int, work: RVGConfig) -> _NodeTable:
@@ -332,9 +343,9 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
     if space.agent_rc is None:
         return _empty(shape, crop, config.cell_m, f, space.free)
     if cache is None:
-        skeleton, graph = _reduced_graph(space.free, space.frontier, work)
+        skeleton, graph = _reduced_graph(space.free, space.frontier, space.wide, work)
     else:
-        skeleton, graph = cache.reduced_graph((crop.row0, crop.col0), space.free, space.frontier, work)
+        skeleton, graph = cache.reduced_graph((crop.row0, crop.col0), space.free, space.frontier, space.wide, work)
     moved = space.agent_rc != local_agent
     full_agent = tuple(int(v) for v in map_cell(space.agent_rc, f) + origin) if moved else agent_rc
     table = (_NodeTable.build(graph, f, (crop.row0, crop.col0), work.cell_m) if cache is None
@@ -345,7 +356,8 @@ def extract_rvg(explored: np.ndarray, obstacle: np.ndarray, agent_rc: tuple[int,
 
     # Ids in raster order of the nodes' cells, so that equal maps give equal ids.
     new_id = {n: i for i, n in enumerate(table.order)}
-    nodes = tuple(RVGNode(i, row, col, node_role(n, agent, neighbors, exploratory), n in exploratory, degree, clearance)
+    nodes = tuple(RVGNode(i, row, col, node_role(n, agent, neighbors, exploratory), n in exploratory, degree, clearance,
+                          n in table.wide)
                   for i, (n, (row, col), degree, clearance)
                   in enumerate(zip(table.order, table.cells.tolist(), table.degree, table.clearance_m)))
     return RVG(nodes, None if agent is None else new_id[agent], tuple(sorted(new_id[n] for n in neighbors)),

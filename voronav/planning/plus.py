@@ -81,6 +81,9 @@ class PlusConfig:
     # oracle) and costs SPL with MiniLM, whose picks agree with the oracle's at chance level
     # (docs/results.md); switch it on with a better scorer.
     semantic_override: bool = False
+    # The exploration reward P counts exploratory paths to wide openings first; those that end
+    # only at passages (openings of at least rvg.passage_width_m) count once no wide one is left.
+    wide_openings_first: bool = True
     semantic_min_ratio: float = 1.1  # max L over mean L must reach this ...
     semantic_min_spread: float = 0.06  # ... and the standard deviation of L this (both read off 67 decisions of 12 dev episodes)
     # L counts only for neighbors whose unexplored gain G is within this fraction of the best

@@ -312,6 +312,10 @@ class VoronoiSelector:
         visited = ctx.map.trail_mask()
         radius = self.config.trail_cover_m / ctx.map.grid.cell_m
         alpha = np.array([bool(open_paths[n]) for n in neighbors])
+        if self.plus is not None and self.plus.wide_openings_first:
+            # exploration reward for wide openings first: a passage is taken once none is left
+            wide = np.array([any(rvg.node(p.target).wide_opening for p in open_paths[n]) for n in neighbors])
+            alpha = wide if wide.any() else alpha
         # A node counts as covered when the trail passed within trail_cover_m (the node cell
         # itself may stay unpainted).
         beta = np.array([not (visited & disk_mask(visited.shape, (rvg.node(n).row, rvg.node(n).col), radius)).any()
