@@ -20,7 +20,8 @@ for agent in "${AGENTS[@]}"; do
 done
 # voronav-plus with one addition switched off at a time, on the hard dev episodes and the large tier
 ABLATIONS=(no-sector:agent.plus.sector_lookaround=false no-gain:agent.plus.unexplored_gain=false
-           nearest-node-first:agent.plus.decide_from_start=false no-continuation:agent.plus.continue_exploration=false)
+           nearest-node-first:agent.plus.decide_from_start=false no-continuation:agent.plus.continue_exploration=false
+           no-wide-first:agent.plus.wide_openings_first=false)
 for ablation in "${ABLATIONS[@]}"; do
   name=${ablation%%:*} setting=${ablation#*:}
   voronav eval "${COMMON[@]}" --agent voronav-plus --set episodes.min_geodesic_m=4.0 --set "$setting" \

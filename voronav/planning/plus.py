@@ -39,6 +39,13 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
   hallway walked end to end four times, the target never found). With u = 0.5 a started
   route is kept until its exploratory node is reached or leaves the graph.
 
+- **Wide openings first** (``wide_openings_first``): the exploration reward P counts the
+  exploratory paths that end at wide openings (``RVGNode.wide_opening``: a frontier of at least
+  ``rvg.min_frontier_m``); paths that end only at passages (narrower openings the passage rule
+  keeps exploratory) count once no neighbor leads to a wide opening. The passage rule's false
+  passages, pockets and strips behind furniture, sent plus on detours at its first decisions
+  (generated-large-0-8:0); on the large tier this is +4.3 SPL (docs/results.md).
+
 - **Semantic override** (``semantic_override``): in VoroNav's hierarchy L only orders
   neighbors tied on P + C. When the scorer's L singles one exploratory neighbor out
   (``semantic_is_decisive``: max / mean of L over the exploratory neighbors at least
