@@ -26,9 +26,13 @@ class Surroundings:
     @staticmethod
     def build(free: np.ndarray, frontier: np.ndarray, wide: np.ndarray | None = None) -> Surroundings:
         """From free space, frontier and wide-opening frontier masks (h, w) bool."""
-        border = dilate8(free) & ~free
-        trees = [np.argwhere(m) for m in (border, frontier, frontier if wide is None else wide)]
-        return Surroundings(*(cKDTree(t) if len(t) else None for t in trees))
+        def tree(mask: np.ndarray) -> cKDTree | None:
+            cells = np.argwhere(mask)
+            return cKDTree(cells) if len(cells) else None
+
+        frontier_tree = tree(frontier)
+        return Surroundings(tree(dilate8(free) & ~free), frontier_tree,
+                            frontier_tree if wide is None else tree(wide))
 
     def clearance(self, rc: np.ndarray) -> np.ndarray:
         """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest non-free cell (inf if none)."""

@@ -109,9 +109,9 @@ class _NodeTable:
     def build(graph: nx.MultiGraph, factor: int, origin: tuple[int, int], work_cell_m: float) -> _NodeTable:
         order = tuple(sorted(graph.nodes, key=lambda n: graph.nodes[n]["rc"]))
         rc = np.array([graph.nodes[n]["rc"] for n in order], dtype=np.int64).reshape(-1, 2)
+        exploratory = frozenset(exploratory_nodes(graph))
         return _NodeTable(order, rc, map_cell(rc, factor) + np.asarray(origin), tuple(graph.degree(n) for n in order),
-                          tuple(graph.nodes[n]["clearance"] * work_cell_m for n in order),
-                          frozenset(exploratory := exploratory_nodes(graph)),
+                          tuple(graph.nodes[n]["clearance"] * work_cell_m for n in order), exploratory,
                           frozenset(n for n in exploratory if graph.nodes[n]["near_wide"]))
 
 
