@@ -352,31 +352,38 @@ class VoronoiSelector:
         """Algorithm 1 line 16 for node subgoals: "arrived" when the agent reaches a node of the
         current RVG other than the one it decided at; "redecide" when the subgoal node is gone
         from the graph (no node within ``node_track_m``); else the subgoal follows its node.
-        Frontier fallbacks are re-chosen at the frontier rhythm."""
+        The RVG is extracted anew for this every ``node_check_steps`` steps; on the steps
+        between, arrival is checked against the nodes of the last one extracted (a lookup,
+        where an extraction is most of a step's cost). Frontier fallbacks are re-chosen at the
+        frontier rhythm."""
         cfg = self.config
         if subgoal.kind != "node":
             return _interval_review(subgoal, ctx.step, cfg.decision_interval_steps)
-        if (ctx.step - subgoal.step) % cfg.node_check_steps:
-            return None
-        rvg = self.rvg(ctx)
-        if rvg.empty:
+        fresh = not (ctx.step - subgoal.step) % cfg.node_check_steps
+        rvg = self.rvg(ctx) if fresh else self._last_rvg(ctx)
+        if rvg is None or rvg.empty:
             return None
         cell = ctx.map.grid.cell_m
         nodes = np.array([(n.row, n.col) for n in rvg.nodes], dtype=float)
         to_goal = np.hypot(*(nodes - subgoal.cell).T) * cell
-        k = int(np.argmin(to_goal))
-        if to_goal[k] > cfg.node_track_m:
-            return "redecide"
-        if to_goal[k] > 0:
-            subgoal.cell = (int(nodes[k, 0]), int(nodes[k, 1]))
-            subgoal.mask = point_mask(ctx.map.grid.shape, subgoal.cell)
-        to_agent = np.hypot(*(nodes - ctx.agent_rc).T) * cell
-        to_origin = np.hypot(*(nodes - subgoal.origin_rc).T) * cell
+        if fresh:
+            k = int(np.argmin(to_goal))
+            if to_goal[k] > cfg.node_track_m:
+                return "redecide"
+            if to_goal[k] > 0:
+                subgoal.cell = (int(nodes[k, 0]), int(nodes[k, 1]))
+                subgoal.mask = point_mask(ctx.map.grid.shape, subgoal.cell)
         # reaching the subgoal itself is the local policy's to judge (with its reach)
         if self.plus is not None and self.plus.direct_to_exploratory:
             return None  # voronav-plus heads for the exploratory node itself: no stop on the way
+        to_agent = np.hypot(*(nodes - ctx.agent_rc).T) * cell
+        to_origin = np.hypot(*(nodes - subgoal.origin_rc).T) * cell
         reached = (to_agent <= cfg.node_reach_m) & (to_origin > cfg.node_track_m) & (to_goal > cfg.node_track_m)
         return "arrived" if reached.any() else None
+
+    def _last_rvg(self, ctx: SelectionContext) -> RVG | None:
+        """The RVG last extracted from this map (at an earlier step), None when there is none."""
+        return self._cached[2] if self._cached is not None and self._cached[0] is ctx.map else None
 
     @staticmethod
     def _exhausted(rvg: RVG, lookarounds: list[tuple[int, int]], radius_cells: float) -> set[int]:
