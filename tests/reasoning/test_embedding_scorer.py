@@ -22,6 +22,7 @@ from voronav.reasoning.embedding_scorer import (  # noqa: E402
     load_sentence_model,
     path_object_names,
 )
+from voronav.reasoning.numpy_bert import NumpyBertEncoder  # noqa: E402
 
 
 def area(node_id: int, *paths: list[str], farsight: dict | None = None) -> NeighborContext:
@@ -155,21 +156,24 @@ TEXTS = ["a room with a toilet", "sink, towel", "oven, fridge, counter. a kitche
          "dishwasher and a microwave further ahead", "bed", "an area of a home", " ".join(["lamp"] * 300)]
 
 
-def test_mean_pooling_encoder_gives_the_sentence_transformers_embeddings(scorer):
-    """The bundled model runs without sentence-transformers, to the same numbers, in every
-    batching (the 300-word text is cut at the model's 256 tokens in both)."""
+@pytest.mark.parametrize("runtime", ["numpy", "torch"])
+def test_encoders_give_the_sentence_transformers_embeddings(scorer, runtime):
+    """The bundled model runs without sentence-transformers, in numpy (the CPU default) and
+    through transformers, to the same numbers, in every batching (the 300-word text is cut at
+    the model's 256 tokens in all)."""
     from sentence_transformers import SentenceTransformer
 
-    assert isinstance(scorer.encoder, MeanPoolingEncoder)
+    assert isinstance(scorer.encoder, NumpyBertEncoder)
+    encoder = scorer.encoder if runtime == "numpy" else MeanPoolingEncoder(default_model_path())
     reference = SentenceTransformer(default_model_path(), device="cpu", local_files_only=True)
     for batch_size in (1, 2, 8):
         for normalize in (True, False):
-            ours = scorer.encoder.encode(TEXTS, batch_size=batch_size, normalize_embeddings=normalize)
+            ours = encoder.encode(TEXTS, batch_size=batch_size, normalize_embeddings=normalize)
             theirs = reference.encode(TEXTS, batch_size=batch_size, normalize_embeddings=normalize)
             assert ours.dtype == theirs.dtype == np.float32 and ours.shape == theirs.shape == (len(TEXTS), 384)
             np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-6)
     np.testing.assert_allclose(np.linalg.norm(ours, axis=1), 1.0, atol=1e-6)
-    assert scorer.encoder.encode([], batch_size=8).shape == (0, 384)
+    assert encoder.encode([], batch_size=8).shape == (0, 384)
 
 
 def test_other_sentence_transformers_models_load_through_sentence_transformers(tmp_path):
