@@ -18,9 +18,16 @@ from voronav.settings import load_settings
 from tests.eval.test_runner import SMALL, WanderAgent, bench, settings, strip_time, wander_runner  # noqa: F401 (fixtures)
 
 
-def test_houses_are_split_into_single_episodes_in_order():
-    chunks = [("a", ["a:0", "a:1", "a:2"]), ("b", []), ("c", ["c:0"])]
-    assert _episode_chunks(chunks) == [("a", ["a:0"]), ("a", ["a:1"]), ("a", ["a:2"]), ("c", ["c:0"])]
+@dataclasses.dataclass(frozen=True)
+class Far:
+    name: str
+    geodesic_distance: float
+
+
+def test_houses_are_split_into_single_episodes_the_farthest_first():
+    a0, a1, a2, c0 = Far("a:0", 2.0), Far("a:1", 5.0), Far("a:2", 2.0), Far("c:0", 3.0)
+    chunks = [("a", [a0, a1, a2]), ("b", []), ("c", [c0])]
+    assert _episode_chunks(chunks) == [("a", [a1]), ("c", [c0]), ("a", [a0]), ("a", [a2])]
 
 
 @pytest.mark.parametrize("start_method", ["fork", "spawn"])

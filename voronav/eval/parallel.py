@@ -95,12 +95,16 @@ def _threads_per_worker(workers: int) -> Iterator[None]:
 
 
 def _episode_chunks(chunks: Sequence[Chunk]) -> list[Chunk]:
-    """One chunk per episode, in the given order (a house's episodes stay next to each other).
-    Whole houses as chunks let one long house run alone at the end while the other workers
-    wait: on the small benchmark one house held 19.6 s of its 45 s of episodes. Each episode
-    then builds its house's env again, 0.05 s (CPU) per house of the large benchmark, while
-    the idle tail shrinks to the last episode (docs/performance.md, "Parallel evaluation")."""
-    return [(house, [episode]) for house, episodes in chunks for episode in episodes]
+    """One chunk per episode, the longest expected first: by geodesic distance from the start
+    to the goal, longest first (ties in the given order). Whole houses as chunks let one long
+    house run alone at the end while the other workers wait: on the small benchmark one house
+    held 19.6 s of its 45 s of episodes. Each episode then builds its house's env again, 0.05 s
+    (CPU) per house of the large benchmark, while the idle tail shrinks to the last episode;
+    taking long episodes first (LPT scheduling) shrinks it further, since the geodesic
+    distance ranks episodes' durations with Spearman 0.65 on the large tier and on the hard
+    dev episodes (docs/performance.md, "Parallel evaluation")."""
+    episodes = [(house, [episode]) for house, episodes in chunks for episode in episodes]
+    return sorted(episodes, key=lambda chunk: -chunk[1][0].geodesic_distance)
 
 
 def _build_agent(runner):
