@@ -118,17 +118,23 @@ def test_the_trip_to_the_nearest_node_is_only_the_first_decision_and_nodes_are_r
     assert first.reason == "nearest node"
     later = selector.choose(_context(agent, occ, (48, 60), step=1))
     assert later.reason == "W = P + C + L" and later.kind == "node"
-    # Review: a subgoal whose node vanished from the graph is re-decided ...
-    ctx = _context(agent, occ, (48, 60), step=2)
-    gone = Subgoal(later.mask, "node", cell=(5, 5), origin_rc=(48, 60), step=1)
+    # Review: a subgoal whose node vanished from the graph is re-decided, on the steps the RVG
+    # is extracted anew (every node_check_steps from the subgoal's step) ...
+    k = selector.config.node_check_steps
+    assert k > 1
+    gone = Subgoal(later.mask, "node", cell=(5, 5), origin_rc=(48, 60), step=2)
+    assert selector.review(_context(agent, occ, (48, 60), step=2 + 1), gone) is None
+    ctx = _context(agent, occ, (48, 60), step=2 + k)
     assert selector.review(ctx, gone) == "redecide"
-    # ... and reaching another node of the current graph on the way counts as arriving.
+    # ... and reaching another node of the current graph on the way counts as arriving, on
+    # those steps and, against the last graph's nodes, on the steps between.
     rvg = selector.rvg(ctx)
     far = max(rvg.nodes, key=lambda n: n.col)
     on_the_way = next(n for n in rvg.nodes if n.id != far.id and n.col < far.col - 20)
-    goal = Subgoal(later.mask, "node", cell=(far.row, far.col), origin_rc=(48, 10), step=1)
-    ctx = _context(agent, occ, (on_the_way.row, on_the_way.col), step=3)
-    assert selector.review(ctx, goal) == "arrived"
+    for step in (2 + k, 2 + k + 1):
+        goal = Subgoal(later.mask, "node", cell=(far.row, far.col), origin_rc=(48, 10), step=2)
+        ctx = _context(agent, occ, (on_the_way.row, on_the_way.col), step=step)
+        assert selector.review(ctx, goal) == "arrived"
 
 
 def test_frontier_re_decides_at_the_reference_interval():

@@ -40,7 +40,10 @@ class SelectorConfig:
     trail_cover_m: float = 0.3  # the trail passing this close to a node covers it (efficiency reward C)
     node_reach_m: float = 0.3  # the agent this close to an RVG node has reached it (Algorithm 1 line 16)
     node_track_m: float = 0.5  # a node subgoal follows the graph's nearest node within this; none: re-decide
-    node_check_steps: int = 1  # the RVG is rebuilt for that review every this many steps
+    # The RVG is extracted anew for that review every this many steps, arrival checked against the
+    # last graph's nodes between: Algorithm 1 reviews every step; 3 keeps every RVG agent's SPL on
+    # the hard dev episodes within 1 point of that, paired (docs/performance.md), at a third of its cost.
+    node_check_steps: int = 3
     exhausted_radius_m: float = 0.6  # an exploratory node with a look-around this close leads nowhere new
     # Frontier and L3MVN choose a new global goal this often, as SemExp and L3MVN do (every
     # 25 steps); 0 = only on arrival or failure.
