@@ -85,7 +85,7 @@ class NumpyBertEncoder:
     def encode(self, sentences: list[str], batch_size: int = 32, normalize_embeddings: bool = False) -> np.ndarray:
         """(len(sentences), H) float32 embeddings, in batches of ``batch_size`` taken longest
         first (as sentence-transformers batches: padding changes the last bits)."""
-        order = np.argsort([-len(s) for s in sentences], kind="stable")
+        order = np.argsort([-len(s) for s in sentences])  # as MeanPoolingEncoder and sentence-transformers sort
         out = np.zeros((len(sentences), self.hidden_size), dtype=np.float32)
         for start in range(0, len(sentences), batch_size):
             idx = order[start : start + batch_size]
