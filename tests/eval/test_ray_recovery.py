@@ -55,9 +55,12 @@ class DiesOnceAgent(WanderAgent):
 
 class SlowWanderAgent(WanderAgent):
     """The wanderer, a second per episode slower (the same results): long enough for a node
-    to go away while an episode runs on it."""
+    to go away while an episode runs on it. Each process that starts an episode leaves a
+    file named by its pid in the folder $VORONAV_TEST_MARKER, where that is set."""
 
     def reset(self, target_category, seed):
+        if MARKER in os.environ:
+            (Path(os.environ[MARKER]) / str(os.getpid())).touch()
         time.sleep(1.0)
         return super().reset(target_category, seed)
 
@@ -104,12 +107,18 @@ def _eval_command(agent: str, out: Path, *options: str) -> list[str]:
             "--seed", "5", "--quiet", "--out", str(out), *(f"--set={s}" for s in SMALL), *options]
 
 
-def test_a_node_lost_mid_run_leaves_every_episode_recorded_once(ray, tmp_path, capsys):
+def test_a_node_lost_mid_run_leaves_every_episode_recorded_once(ray, tmp_path, monkeypatch, capsys):
     """Issue 21: with a house queued on a replacement actor that could never be placed, this
     run waited forever once the second node went away. Three actors on two CPUs: one of them
-    is never placed, before the loss or after, and the run must not wait on it."""
+    is never placed, before the loss or after, and the run must not wait on it. The node goes
+    once a record is in and both nodes' actors have started episodes: on a busy machine the
+    second node's actor could still be starting when the first record came, and its loss then
+    cost no episode."""
     from ray.cluster_utils import Cluster
 
+    starts = tmp_path / "starts"
+    starts.mkdir()
+    monkeypatch.setenv(MARKER, str(starts))  # read by the nodes' Ray workers, which inherit it
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1"},
                       enable_token_auth=False)
     try:
@@ -120,7 +129,8 @@ def test_a_node_lost_mid_run_leaves_every_episode_recorded_once(ray, tmp_path, c
 
         def remove_after_first_record():
             deadline = time.monotonic() + 180
-            while time.monotonic() < deadline and not (out.exists() and out.read_text().count("\n") >= 1):
+            while time.monotonic() < deadline and not (out.exists() and out.read_text().count("\n") >= 1
+                                                       and len(list(starts.iterdir())) >= 2):
                 time.sleep(0.05)
             cluster.remove_node(second)
             removed.set()
