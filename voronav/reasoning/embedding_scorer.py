@@ -265,7 +265,7 @@ def _max_seq_length(folder: Path) -> int:
     try:
         return int(json.loads((folder / "tokenizer_config.json").read_text())["model_max_length"])
     except (OSError, ValueError, KeyError, TypeError):
-        return 512
+        return 512  # BERT's position table: no longer input fits it
 
 
 def path_object_names(neighbor: NeighborContext, limit: int) -> list[str]:
