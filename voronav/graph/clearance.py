@@ -31,8 +31,8 @@ class Surroundings:
             return cKDTree(cells) if len(cells) else None
 
         frontier_tree = tree(frontier)
-        return Surroundings(tree(dilate8(free) & ~free), frontier_tree,
-                            frontier_tree if wide is None else tree(wide))
+        same = wide is None or np.array_equal(wide, frontier)  # no passage-only frontier: one tree serves both
+        return Surroundings(tree(dilate8(free) & ~free), frontier_tree, frontier_tree if same else tree(wide))
 
     def clearance(self, rc: np.ndarray) -> np.ndarray:
         """(n,) distance in cells from cells ``rc`` (n, 2) to the nearest non-free cell (inf if none)."""

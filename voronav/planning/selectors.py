@@ -363,6 +363,11 @@ class VoronoiSelector:
         if subgoal.kind != "node":
             return _interval_review(subgoal, ctx.step, cfg.decision_interval_steps)
         fresh = not (ctx.step - subgoal.step) % cfg.node_check_steps
+        # voronav-plus heads for the exploratory node itself: no stop on the way, so only the
+        # fresh graph's tracking matters to it
+        direct = self.plus is not None and self.plus.direct_to_exploratory
+        if direct and not fresh:
+            return None
         rvg = self.rvg(ctx) if fresh else self._last_rvg(ctx)
         if rvg is None or rvg.empty:
             return None
@@ -377,8 +382,8 @@ class VoronoiSelector:
                 subgoal.cell = (int(nodes[k, 0]), int(nodes[k, 1]))
                 subgoal.mask = point_mask(ctx.map.grid.shape, subgoal.cell)
         # reaching the subgoal itself is the local policy's to judge (with its reach)
-        if self.plus is not None and self.plus.direct_to_exploratory:
-            return None  # voronav-plus heads for the exploratory node itself: no stop on the way
+        if direct:
+            return None
         to_agent = np.hypot(*(nodes - ctx.agent_rc).T) * cell
         to_origin = np.hypot(*(nodes - subgoal.origin_rc).T) * cell
         reached = (to_agent <= cfg.node_reach_m) & (to_origin > cfg.node_track_m) & (to_goal > cfg.node_track_m)
