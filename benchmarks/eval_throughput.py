@@ -16,7 +16,10 @@ counts take turns ``--repeats`` times, so that a load from elsewhere on a shared
 spreads over all of them; the medians are reported, with each run's wall seconds, the CPU
 seconds it used (its process and the workers), the seconds its episodes took by their own
 clocks (``wall_time_s`` summed: the rest of a run is start-up, env building and idle
-workers), and the load average before and after. Also checks that all runs gave the same
+workers), the ``ceiling`` those give the speedup (the worker count times the ratio of the
+first count's episode seconds per worker to this one's: what no start-up and a perfectly even
+split would reach, less only what workers running side by side slow each other down), and
+the load average before and after. Also checks that all runs gave the same
 results (ignoring wall_time_s).
 
 Start-up per worker (``startup``), each in a fresh process, median over the turns: how long
@@ -113,6 +116,11 @@ def main(argv: list[str] | None = None) -> int:
             "speedup": round(statistics.median(t for t, _ in timed[counts[0]]) / wall, 2),
             "walls_s": [round(t, 2) for t, _ in timed[workers]], "cpu_s": [round(c, 1) for _, c in timed[workers]],
             "episode_s": [round(t, 1) for t in episode_s[workers]],
+            # The speedup with no start-up and a perfectly even split: the workers' count over
+            # how much longer the same episodes take by their own clocks when run side by side
+            # (shared caches, memory bandwidth and hyperthreads slow each worker down).
+            "ceiling": round(workers * statistics.median(episode_s[counts[0]]) / counts[0]
+                             / statistics.median(episode_s[workers]), 2),
             "mean_steps": round(steps / max(len(results[0]), 1), 1),
             "errors": sum(1 for r in results[0] if r["error"]),
             "success": round(statistics.mean(r["success"] for r in results[0]), 4),
@@ -135,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{report['machine']['cpus']} CPUs")
         for r in runs:
             print(f"  {r['workers']} worker(s): {r['episodes_per_min']:7.2f} episodes/min (x{r['speedup']}), "
-                  f"{r['steps_per_s']:7.1f} steps/s, {r['mean_steps']} steps/episode, median {r['wall_s']} s of "
+                  f"{r['steps_per_s']:7.1f} steps/s (at most x{r['ceiling']} with no start-up), "
+                  f"{r['mean_steps']} steps/episode, median {r['wall_s']} s of "
                   f"{r['walls_s']}, CPU s {r['cpu_s']}, episodes' own s {r['episode_s']}, "
                   f"Success {100 * r['success']:.1f}")
         print(f"  start-up, probed with episode {probe['episode_id']} ({probe['steps']} steps):")

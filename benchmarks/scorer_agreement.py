@@ -12,10 +12,13 @@ voronav-plus's override would call decisive. A control row scores by geometry al
 of objects along each neighbor's paths, with no language at all: a scorer's lead over chance
 that the control shares is not semantics (on the dev houses the control agrees with the oracle
 about as often as any scorer). ``--save``/``--load`` keep the recorded decisions
-(a pickle) so more scorers can be compared later. Usage:
+(a pickle) so more scorers can be compared later. ``--encoder wordllama`` runs the minilm
+methods on WordLlama's bundled embeddings instead of MiniLM's (a second offline text model
+that ships inside its PyPI wheel, ``pip install wordllama``; a check, not a backend). Usage:
 
     python benchmarks/scorer_agreement.py [--houses SPLIT] [--start 0] [--limit 70]
-        [--llm minilm,prior,...] [--minilm-methods objects,similarity,rooms] [--save F | --load F] [--json]
+        [--llm minilm,prior,...] [--minilm-methods objects,similarity,rooms] [--encoder minilm|wordllama]
+        [--save F | --load F] [--json]
 """
 
 from __future__ import annotations
@@ -30,9 +33,11 @@ import numpy as np
 from tqdm import tqdm
 
 from voronav.mapping.config import SCENE_CATEGORIES
+from voronav.perception.captioner import SemanticCaptioner
 from voronav.planning.agents import make_agent, make_scorer
 from voronav.planning.plus import PlusConfig, semantic_is_decisive
 from voronav.planning.scoring import ScoreResult
+from voronav.reasoning.embedding_scorer import EmbeddingScorer, EmbeddingScorerConfig
 from voronav.reasoning.oracle_scorer import OracleScorer
 from voronav.settings import load_settings
 from voronav.sim.env import ObjectNavEnv, label_vocabulary
@@ -98,6 +103,24 @@ def record(houses: str, start: int, limit: int, overrides: list[str], quiet: boo
     return recorder.decisions
 
 
+class WordLlamaEncoder:
+    """WordLlama's default model (256-d token embeddings from an LLM, mean-pooled), read from the
+    files inside its wheel (its own loader looks for the tokenizer in a folder the wheel lacks,
+    then downloads it), with the encode() the EmbeddingScorer calls."""
+
+    def __init__(self):
+        from pathlib import Path
+
+        try:
+            import wordllama
+        except ImportError as e:
+            raise SystemExit("scorer_agreement: --encoder wordllama needs `pip install wordllama`") from e
+        self.model = wordllama.WordLlama.load(cache_dir=Path(wordllama.__file__).parent, disable_download=True)
+
+    def encode(self, sentences, batch_size=32, normalize_embeddings=True):
+        return np.asarray(self.model.embed(list(sentences), norm=normalize_embeddings), dtype=np.float32)
+
+
 def agreement(decisions: list[Decision], scorer, plus: PlusConfig) -> dict:
     """Agreement of ``scorer`` with the oracle over ``decisions``."""
     agree, pick, mean, decisive = [], [], [], []
@@ -123,6 +146,8 @@ def main(argv=None) -> int:
     p.add_argument("--limit", type=int, default=70, help="houses (one hard episode each)")
     p.add_argument("--llm", default="minilm,prior", help="comma-separated scorer backends")
     p.add_argument("--minilm-methods", default="objects,similarity,rooms", help="the minilm methods to compare")
+    p.add_argument("--encoder", default="minilm", choices=("minilm", "wordllama"),
+                   help="the text model of the minilm methods")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     p.add_argument("--save", help="write the recorded decisions to this pickle")
     p.add_argument("--load", help="score the decisions of this pickle instead of recording")
@@ -138,13 +163,19 @@ def main(argv=None) -> int:
                 pickle.dump([vars(d) for d in decisions], f)  # plain dicts: loadable without this module
     settings = load_settings(None, FRAMES + args.set)
     names, categories = label_vocabulary().names, tuple(SCENE_CATEGORIES)
+    encoder = WordLlamaEncoder() if args.encoder == "wordllama" else None
     rows = [{"llm": "control: objects on the way, no language",
              **agreement(decisions, ObjectCountControl(), settings.agent.plus)}]
     for backend in args.llm.split(","):
         methods = args.minilm_methods.split(",") if backend == "minilm" else [""]
         for method in methods:
             reasoning = dataclasses.replace(settings.reasoning, backend=backend, **({"minilm_method": method} if method else {}))
-            scorer = make_scorer(reasoning, names, categories)
+            if backend == "minilm" and encoder is not None:  # the same scorer as make_scorer's, on another text model
+                scorer = EmbeddingScorer(model=encoder, captioner=SemanticCaptioner(names),
+                                         config=EmbeddingScorerConfig(method=method))
+                method += ", wordllama"
+            else:
+                scorer = make_scorer(reasoning, names, categories)
             rows.append({"llm": backend + (f" ({method})" if method else ""),
                          **agreement(decisions, scorer, settings.agent.plus)})
     if args.json:
