@@ -16,10 +16,10 @@ counts take turns ``--repeats`` times, so that a load from elsewhere on a shared
 spreads over all of them; the medians are reported, with each run's wall seconds, the CPU
 seconds it used (its process and the workers), the seconds its episodes took by their own
 clocks (``wall_time_s`` summed: the rest of a run is start-up, env building and idle
-workers), the ``ceiling`` those give the speedup (the worker count times the ratio of the
-first count's episode seconds per worker to this one's: what no start-up and a perfectly even
-split would reach, less only what workers running side by side slow each other down), and
-the load average before and after. Also checks that all runs gave the same
+workers), the ``ceiling`` those give the speedup (this worker count over the first, times the
+first count's episode seconds over this count's: what no start-up and a perfectly even split
+would reach, less only what workers running side by side slow each other down), and the load
+average before and after. Also checks that all runs gave the same
 results (ignoring wall_time_s).
 
 Start-up per worker (``startup``), each in a fresh process, median over the turns: how long
