@@ -46,6 +46,15 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
   passages, pockets and strips behind furniture, sent plus on detours at its first decisions
   (generated-large-0-8:0); on the large tier this is +4.3 SPL (docs/results.md).
 
+- **Follow a sighting** (``follow_sighting``): when the scorer's evidence shows the target
+  itself for some but not all of the neighbors with an open exploratory path (the target's
+  category along a path, or in a farsight view where it stands beyond the depth range and so
+  is not on the map: ``ScoreResult.sighted``), the decision is among those neighbors (largest
+  L, then the shortest path), over P + C. On the recorded decisions of the agreement benchmark
+  such a neighbor was the oracle's about three times in four (docs/results.md), where no
+  reading of the objects around the target did better than chance. Scorers that do not read
+  the evidence this way (``none``, the oracle, the prior, LLMs) report no sightings.
+
 - **Semantic override** (``semantic_override``): in VoroNav's hierarchy L only orders
   neighbors tied on P + C. When the scorer's L singles one exploratory neighbor out
   (``semantic_is_decisive``: max / mean of L over the exploratory neighbors at least
@@ -88,6 +97,10 @@ class PlusConfig:
     # oracle) and costs SPL with MiniLM, whose picks agree with the oracle's at chance level
     # (docs/results.md); switch it on with a better scorer.
     semantic_override: bool = False
+    # Follow a sighting: when the scorer says the target itself shows in the evidence of some
+    # but not all neighbors with an open exploratory path (ScoreResult.sighted), choose among
+    # those, whatever P + C say. With --llm none (no sightings) it never fires.
+    follow_sighting: bool = True
     # The exploration reward P counts exploratory paths to wide openings first; those that end
     # only at passages (openings of at least rvg.passage_width_m) count once no wide one is left.
     wide_openings_first: bool = True
@@ -186,6 +199,17 @@ def blend_continuation(semantic: np.ndarray | None, continues: np.ndarray, weigh
     """L'' = (1 - u) L' + u K, K (n,) = 1 where a neighbor continues the previous route. ``semantic``
     (n,) in [0, 1] or None (all 0); stays in [0, 1], so the hierarchy is unchanged."""
     return _blend(semantic, np.asarray(continues, dtype=float), weight)
+
+
+def sighted_choices(sighted: np.ndarray | None, open_paths: np.ndarray) -> np.ndarray | None:
+    """The neighbors to choose among when a sighting is to be followed: (n,) bool, those both
+    ``sighted`` and with ``open_paths`` (both (n,) bool), or None when that tells nothing (no
+    sightings, none of them open, or every open neighbor sighted)."""
+    if sighted is None:
+        return None
+    open_paths = np.asarray(open_paths, dtype=bool)
+    seen = np.asarray(sighted, dtype=bool) & open_paths
+    return seen if seen.any() and not np.array_equal(seen, open_paths) else None
 
 
 def semantic_is_decisive(scores: np.ndarray, min_ratio: float, min_spread: float) -> bool:

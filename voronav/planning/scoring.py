@@ -47,7 +47,11 @@ class NeighborContext:
 
 @dataclass
 class ScoreResult:
-    """Scores in [0, 1], one per neighbor, and what computing them cost / said."""
+    """Scores in [0, 1], one per neighbor, and what computing them cost / said.
+
+    ``sighted``: (n,) bool, the neighbors whose evidence shows the target itself (its
+    category along the paths or in the farsight view), for scorers that read it; None
+    where a scorer does not say (the neutral, oracle, prior and LLM scorers)."""
 
     scores: np.ndarray
     llm_calls: int = 0
@@ -56,6 +60,7 @@ class ScoreResult:
     prompt_tokens: int = 0
     completion_tokens: int = 0
     llm_fallbacks: int = 0  # 1 when the scorer fell back instead of using a model answer
+    sighted: np.ndarray | None = None
 
 
 class SemanticScorer(Protocol):

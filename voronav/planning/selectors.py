@@ -22,6 +22,7 @@ from voronav.planning.plus import (
     blend_continuation,
     blend_gain,
     semantic_is_decisive,
+    sighted_choices,
     unexplored_near,
     within_gain_band,
 )
@@ -329,6 +330,12 @@ class VoronoiSelector:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors, open_paths))
             _count_llm(ctx, result)
         semantic = None if result is None else result.scores
+        sighted = sighted_choices(result.sighted, np.array([bool(open_paths[n]) for n in neighbors])) \
+            if self.plus is not None and self.plus.follow_sighting and result is not None else None
+        if sighted is not None:
+            # The target itself shows toward some neighbors: go that way (largest L among them).
+            result.log["followed_sighting"] = True
+            return decide(sighted, np.zeros(len(neighbors)), semantic, tie_break=cost), result
         if self.plus is not None and self.plus.semantic_override and semantic is not None \
                 and semantic_is_decisive(semantic[alpha], self.plus.semantic_min_ratio, self.plus.semantic_min_spread):
             # A confident, discriminative L chooses among the exploratory neighbors, over the

@@ -27,7 +27,7 @@ import numpy as np
 
 from voronav.perception.captioner import Captioner
 from voronav.planning.scoring import NeighborContext, ScoreResult
-from voronav.reasoning.evidence import farsight_categories
+from voronav.reasoning.evidence import farsight_categories, shows_target
 from voronav.reasoning.numpy_bert import NumpyBertEncoder, is_numpy_bert
 
 
@@ -91,6 +91,9 @@ class EmbeddingScorerConfig:
     method: str = "similarity"
     object_query: str = "a room with a {object}"
     min_view_share: float = 0.01  # objects method without paths: a category must cover this much of the view
+    # The target itself counts as sighted in a farsight view from this share of its pixels (2 of
+    # a 160x120 view): seen beyond the depth range it is in the view but not on the map.
+    sighting_min_share: float = 1e-4
     # What each room is for, not what it holds: the model's commonsense fills in the objects.
     rooms: tuple[str, ...] = (
         "a bathroom, where people wash",
@@ -116,8 +119,9 @@ class EmbeddingScorerConfig:
             raise ValueError(f"EmbeddingScorerConfig.method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if "{object}" not in self.object_query:
             raise ValueError(f"EmbeddingScorerConfig.object_query must contain '{{object}}', got {self.object_query!r}")
-        if not 0 < self.min_view_share <= 1:
-            raise ValueError(f"EmbeddingScorerConfig.min_view_share must be in (0, 1], got {self.min_view_share!r}")
+        for name in ("min_view_share", "sighting_min_share"):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"EmbeddingScorerConfig.{name} must be in (0, 1], got {getattr(self, name)!r}")
         if len(self.rooms) < 2:
             raise ValueError(f"EmbeddingScorerConfig.rooms must name at least two rooms, got {self.rooms!r}")
         if not (self.room_temperature > 0 and math.isfinite(self.room_temperature)):
@@ -351,15 +355,22 @@ class EmbeddingScorer:
     def score(self, target: str, neighbors: list[NeighborContext]) -> ScoreResult:
         """Score in [0, 1] per neighbor that ``target`` lies beyond it (see the config's
         ``method``); neighbors without any evidence get ``config.neutral`` (similarity) or the
-        score of an even belief over the rooms (rooms)."""
+        score of an even belief over the rooms (rooms). The result's ``sighted`` says whose
+        evidence shows the target itself (:func:`~voronav.reasoning.evidence.shows_target`)."""
         word = target.strip().lower()
         if not word:
             raise ValueError("EmbeddingScorer.score: target must be a non-empty object name")
         if self.config.method == "objects":
-            return self._score_objects(word, neighbors)
-        if self.config.method == "rooms":
-            return self._score_rooms(word, neighbors)
-        return self._score_similarity(word, neighbors)
+            result = self._score_objects(word, neighbors)
+        elif self.config.method == "rooms":
+            result = self._score_rooms(word, neighbors)
+        else:
+            result = self._score_similarity(word, neighbors)
+        result.sighted = np.array([shows_target(n, word, *self._view_lookup, self.config.sighting_min_share,
+                                                self.use_path, self.use_farsight) for n in neighbors], dtype=bool)
+        if result.sighted.any():
+            result.log["sighted"] = np.flatnonzero(result.sighted).tolist()
+        return result
 
     def objects(self, neighbor: NeighborContext) -> list[str]:
         """The objects method's evidence: the path objects' categories, or without the paths

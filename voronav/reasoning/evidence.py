@@ -1,11 +1,13 @@
 """What a scorer reads about a neighbor besides the path objects: the object categories of
-its farsight view."""
+its farsight view, and whether the evidence shows the target itself."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
+
+from voronav.planning.scoring import NeighborContext
 
 
 def farsight_categories(view: dict | None, lut: np.ndarray, categories: Sequence[str], min_share: float) -> list[str]:
@@ -17,3 +19,18 @@ def farsight_categories(view: dict | None, lut: np.ndarray, categories: Sequence
     labels = lut[np.asarray(view["semantic"])]
     counts = np.bincount(labels[labels >= 0].ravel(), minlength=len(categories))
     return [categories[k] for k in np.flatnonzero(counts / max(labels.size, 1) >= min_share)]
+
+
+def shows_target(neighbor: NeighborContext, target: str, lut: np.ndarray, categories: Sequence[str], min_share: float,
+                 use_path: bool = True, use_farsight: bool = True) -> bool:
+    """Whether ``neighbor``'s evidence shows ``target`` (a map category name) itself: an object
+    of that category along its exploratory paths, or the category covering at least
+    ``min_share`` of its farsight view's pixels (``lut``, ``categories`` as for
+    :func:`farsight_categories`; a view without a ``semantic`` label image, e.g. one only
+    captioned from RGB, shows nothing here). A target seen only in the distance, too far for
+    the depth range, is in the view but not on the map."""
+    if use_path and any(o.category == target for path in neighbor.paths_objects for o in path):
+        return True
+    view = neighbor.farsight
+    return use_farsight and view is not None and "semantic" in view \
+        and target in farsight_categories(view, lut, categories, min_share)
