@@ -147,3 +147,28 @@ def test_semantics_choose_only_among_neighbors_with_about_the_best_gain():
     np.testing.assert_allclose(within_gain_band(semantic, np.zeros(3), 0.5), semantic)  # no gain anywhere
     with pytest.raises(ValueError, match="semantic_gain_band"):
         PlusConfig(semantic_gain_band=1.5)
+
+
+def test_a_sighting_outranks_the_geometry_and_switched_off():
+    from tests.planning.test_navigation_fixes import _context
+    from voronav.graph.synthetic import paint_map
+    from voronav.planning.scoring import ScoreResult
+
+    class SightsTheWestEnd:
+        """Says the target shows toward the neighbors whose exploratory nodes lie the farthest west."""
+
+        def score(self, target, neighbors):
+            west = [min((x for x, _ in n.exploratory_xz), default=np.inf) for n in neighbors]
+            return ScoreResult(np.full(len(neighbors), 0.5), sighted=np.isclose(west, min(west)))
+
+    # As above: a corridor open at both ends, a small unexplored pocket 2 m to the left, a large one 8 m right.
+    occ = paint_map((100, 300), [(20, 10, 40, 290), (40, 60, 90, 80)], unexplored=[(15, 0, 45, 25), (0, 240, 80, 300)])
+    small = ["agent.rvg.min_unexplored_m2=0.5", "agent.rvg.min_frontier_m=0.2"]
+    toward = {}
+    for on in (True, False):
+        agent = navigator("voronav-plus", [*small, f"agent.plus.follow_sighting={str(on).lower()}"])
+        agent.selector.scorer = SightsTheWestEnd()
+        goal = agent.selector.choose(_context(agent, occ, (30, 70), step=1))
+        assert goal.log.get("scorer", {}).get("followed_sighting", False) == on
+        toward[on] = goal.toward
+    assert toward[True][1] < 70 < toward[False][1]  # toward the sighting, or the larger gain without it

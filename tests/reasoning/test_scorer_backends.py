@@ -259,3 +259,44 @@ def test_scores_are_decisive_only_when_they_single_one_out():
     assert not semantic_is_decisive(np.array([0.0, 0.0]), 1.0, 0.0)
     with pytest.raises(ValueError, match="semantic_min_ratio"):
         PlusConfig(semantic_min_ratio=0.5)
+
+
+# --- sightings: the target itself in the evidence ---------------------------------------------
+
+def test_the_embedding_scorer_says_whose_evidence_shows_the_target_itself():
+    names = label_vocabulary().names
+    view = np.zeros((120, 160), np.int32)  # 19,200 pixels: 2 make the default share of 1e-4
+    far_toilet = view.copy()
+    far_toilet[60, 80:82] = names.index("Toilet")
+    speck = view.copy()
+    speck[60, 80] = names.index("Toilet")
+    neighbors = [neighbor(0, ["sink", "toilet"]), NeighborContext(1, 0.0, 0.0, (), farsight={"semantic": far_toilet}),
+                 NeighborContext(2, 0.0, 0.0, (), farsight={"semantic": speck}), neighbor(3, ["bed"]),
+                 NeighborContext(4, 0.0, 0.0, (), farsight={"rgb": np.zeros((2, 2, 3), np.uint8)})]  # no labels to read
+
+    class NoCaption:
+        def caption(self, observation):
+            return ""
+
+    for method in ("similarity", "objects", "rooms"):
+        scorer = EmbeddingScorer(RoomEncoder(), captioner=NoCaption(), config=EmbeddingScorerConfig(method=method))
+        result = scorer.score("toilet", neighbors)
+        assert result.sighted.tolist() == [True, True, False, False, False], method
+        assert result.log["sighted"] == [0, 1]
+    paths_only = EmbeddingScorer(RoomEncoder(), use_farsight=False).score("toilet", neighbors)
+    assert paths_only.sighted.tolist() == [True, False, False, False, False]
+    assert EmbeddingScorer(RoomEncoder(), captioner=NoCaption(), use_path=False).score("toilet", neighbors).sighted[0] == False  # noqa: E712
+    assert NeutralScorer().score("toilet", neighbors).sighted is None  # --llm none sees nothing
+    with pytest.raises(ValueError, match="sighting_min_share"):
+        EmbeddingScorerConfig(sighting_min_share=0.0)
+
+
+def test_a_sighting_narrows_the_choice_only_when_it_tells_something():
+    from voronav.planning.plus import sighted_choices
+
+    open_paths = np.array([True, True, False])
+    assert sighted_choices(np.array([False, True, False]), open_paths).tolist() == [False, True, False]
+    assert sighted_choices(np.array([True, True, False]), open_paths) is None  # every open neighbor: no news
+    assert sighted_choices(np.array([False, False, True]), open_paths) is None  # only where no path is open
+    assert sighted_choices(np.zeros(3, bool), open_paths) is None
+    assert sighted_choices(None, open_paths) is None

@@ -49,8 +49,8 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
 - **Follow a sighting** (``follow_sighting``): when the scorer's evidence shows the target
   itself for some but not all of the neighbors with an open exploratory path (the target's
   category along a path, or in a farsight view where it stands beyond the depth range and so
-  is not on the map: ``ScoreResult.sighted``), the decision is among those neighbors (largest
-  L, then the shortest path), over P + C. On the recorded decisions of the agreement benchmark
+  is not on the map: ``ScoreResult.sighted``), the exploration reward P goes to those
+  neighbors alone, so the decision is among them (by C and L' as usual). On the recorded decisions of the agreement benchmark
   such a neighbor was the oracle's about three times in four (docs/results.md), where no
   reading of the objects around the target did better than chance. Scorers that do not read
   the evidence this way (``none``, the oracle, the prior, LLMs) report no sightings.
@@ -98,8 +98,8 @@ class PlusConfig:
     # (docs/results.md); switch it on with a better scorer.
     semantic_override: bool = False
     # Follow a sighting: when the scorer says the target itself shows in the evidence of some
-    # but not all neighbors with an open exploratory path (ScoreResult.sighted), choose among
-    # those, whatever P + C say. With --llm none (no sightings) it never fires.
+    # but not all neighbors with an open exploratory path (ScoreResult.sighted), P goes to
+    # those alone. With --llm none (no sightings) it never fires.
     follow_sighting: bool = True
     # The exploration reward P counts exploratory paths to wide openings first; those that end
     # only at passages (openings of at least rvg.passage_width_m) count once no wide one is left.

@@ -333,9 +333,10 @@ class VoronoiSelector:
         sighted = sighted_choices(result.sighted, np.array([bool(open_paths[n]) for n in neighbors])) \
             if self.plus is not None and self.plus.follow_sighting and result is not None else None
         if sighted is not None:
-            # The target itself shows toward some neighbors: go that way (largest L among them).
+            # The target itself shows toward some neighbors: the exploration reward goes to those
+            # alone, and C and the blended L' below choose among them as usual.
             result.log["followed_sighting"] = True
-            return decide(sighted, np.zeros(len(neighbors)), semantic, tie_break=cost), result
+            alpha = sighted
         if self.plus is not None and self.plus.semantic_override and semantic is not None \
                 and semantic_is_decisive(semantic[alpha], self.plus.semantic_min_ratio, self.plus.semantic_min_spread):
             # A confident, discriminative L chooses among the exploratory neighbors, over the
