@@ -265,11 +265,11 @@ def test_scores_are_decisive_only_when_they_single_one_out():
 
 def test_the_embedding_scorer_says_whose_evidence_shows_the_target_itself():
     names = label_vocabulary().names
-    view = np.zeros((120, 160), np.int32)  # 19,200 pixels: 2 make the default share of 1e-4
+    view = np.zeros((120, 160), np.int32)  # 19,200 pixels: 20 make the default share of 0.001
     far_toilet = view.copy()
-    far_toilet[60, 80:82] = names.index("Toilet")
+    far_toilet[60:64, 80:85] = names.index("Toilet")
     speck = view.copy()
-    speck[60, 80] = names.index("Toilet")
+    speck[60:63, 80:83] = names.index("Toilet")  # 9 pixels: a speck the caption would leave out
     neighbors = [neighbor(0, ["sink", "toilet"]), NeighborContext(1, 0.0, 0.0, (), farsight={"semantic": far_toilet}),
                  NeighborContext(2, 0.0, 0.0, (), farsight={"semantic": speck}), neighbor(3, ["bed"]),
                  NeighborContext(4, 0.0, 0.0, (), farsight={"rgb": np.zeros((2, 2, 3), np.uint8)})]  # no labels to read

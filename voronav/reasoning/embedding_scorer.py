@@ -91,9 +91,11 @@ class EmbeddingScorerConfig:
     method: str = "similarity"
     object_query: str = "a room with a {object}"
     min_view_share: float = 0.01  # objects method without paths: a category must cover this much of the view
-    # The target itself counts as sighted in a farsight view from this share of its pixels (2 of
-    # a 160x120 view): seen beyond the depth range it is in the view but not on the map.
-    sighting_min_share: float = 1e-4
+    # The target itself counts as sighted in a farsight view from this share of its pixels, the
+    # share under which the semantic captioner leaves an object out (SemanticCaptionConfig.
+    # min_pixel_fraction): what the description could name. Seen beyond the depth range, the
+    # target is in the view but not on the map.
+    sighting_min_share: float = 0.001
     # What each room is for, not what it holds: the model's commonsense fills in the objects.
     rooms: tuple[str, ...] = (
         "a bathroom, where people wash",
