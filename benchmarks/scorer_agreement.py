@@ -8,7 +8,9 @@ neighbor nearest the goal, 0 = the farthest). Then every scorer of ``--llm`` sco
 decisions. Printed per scorer: the share of decisions where its best neighbor is the oracle's
 (ties count fractionally), the oracle's mean score of its pick against the mean over all
 neighbors (what a scorer that knew nothing would get), and the same over the decisions
-voronav-plus's override would call decisive. A control row scores by geometry alone, the number
+voronav-plus's override would call decisive, and over those where the scorer's evidence shows
+the target itself toward some neighbors but not all (``sighted``: what voronav-plus's
+``follow_sighting`` acts on), how often the oracle's neighbor is among those. A control row scores by geometry alone, the number
 of objects along each neighbor's paths, with no language at all: a scorer's lead over chance
 that the control shares is not semantics (on the dev houses the control agrees with the oracle
 about as often as any scorer). ``--save``/``--load`` keep the recorded decisions
@@ -35,7 +37,7 @@ from tqdm import tqdm
 from voronav.mapping.config import SCENE_CATEGORIES
 from voronav.perception.captioner import SemanticCaptioner
 from voronav.planning.agents import make_agent, make_scorer
-from voronav.planning.plus import PlusConfig, semantic_is_decisive
+from voronav.planning.plus import PlusConfig, semantic_is_decisive, sighted_choices
 from voronav.planning.scoring import ScoreResult
 from voronav.reasoning.embedding_scorer import EmbeddingScorer, EmbeddingScorerConfig
 from voronav.reasoning.oracle_scorer import OracleScorer
@@ -123,9 +125,14 @@ class WordLlamaEncoder:
 
 def agreement(decisions: list[Decision], scorer, plus: PlusConfig) -> dict:
     """Agreement of ``scorer`` with the oracle over ``decisions``."""
-    agree, pick, mean, decisive = [], [], [], []
+    agree, pick, mean, decisive, sighted = [], [], [], [], []
     for d in decisions:
-        s = np.asarray(scorer.score(d.target, d.neighbors).scores, dtype=float)
+        result = scorer.score(d.target, d.neighbors)
+        s = np.asarray(result.scores, dtype=float)
+        seen = sighted_choices(result.sighted, np.ones(len(d.neighbors), bool))
+        if seen is not None:  # the target itself shows toward some neighbors, not all
+            sighted.append((float(np.mean(d.oracle[seen] == d.oracle.max())), float(d.oracle[seen].mean()),
+                            float(d.oracle.mean())))
         best = np.flatnonzero(s == s.max())
         agree.append(float(np.mean(d.oracle[best] == d.oracle.max())))
         pick.append(float(d.oracle[best].mean()))
@@ -133,6 +140,10 @@ def agreement(decisions: list[Decision], scorer, plus: PlusConfig) -> dict:
         decisive.append(semantic_is_decisive(s, plus.semantic_min_ratio, plus.semantic_min_spread))
     out = {"decisions": len(decisions), "agree": float(np.mean(agree)), "oracle_score_of_pick": float(np.mean(pick)),
            "oracle_score_mean": float(np.mean(mean)), "decisive": int(sum(decisive))}
+    if sighted:
+        out["sighted"] = len(sighted)
+        out["sighted_agree"], out["sighted_oracle_score_of_pick"], out["sighted_oracle_score_mean"] = \
+            (float(v) for v in np.mean(sighted, axis=0))
     if any(decisive):
         out["decisive_agree"] = float(np.mean([a for a, k in zip(agree, decisive) if k]))
         out["decisive_oracle_score_of_pick"] = float(np.mean([p for p, k in zip(pick, decisive) if k]))

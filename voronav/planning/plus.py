@@ -50,10 +50,11 @@ hierarchical reward W = P + C + L and the semantic scoring, and adds:
   itself for some but not all of the neighbors with an open exploratory path (the target's
   category along a path, or in a farsight view where it stands beyond the depth range and so
   is not on the map: ``ScoreResult.sighted``), the exploration reward P goes to those
-  neighbors alone, so the decision is among them (by C and L' as usual). On the recorded decisions of the agreement benchmark
-  such a neighbor was the oracle's about three times in four (docs/results.md), where no
-  reading of the objects around the target did better than chance. Scorers that do not read
-  the evidence this way (``none``, the oracle, the prior, LLMs) report no sightings.
+  neighbors alone, so the decision is among them (by C and L' as usual). On the agreement
+  benchmark's recorded dev decisions such a neighbor was the oracle's 72 % of the time (27
+  decisions of 565), where no reading of the objects around the target did better than
+  chance (docs/results.md). It fires rarely, and its gain in SPL is small. Scorers that do not
+  read the evidence this way (``none``, the oracle, the prior, LLMs) report no sightings.
 
 - **Semantic override** (``semantic_override``): in VoroNav's hierarchy L only orders
   neighbors tied on P + C. When the scorer's L singles one exploratory neighbor out
