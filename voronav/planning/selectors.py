@@ -315,7 +315,7 @@ class VoronoiSelector:
         the trail, L from the scorer (none for the Voronoi baseline); ties go to the shorter path."""
         visited = ctx.map.trail_mask()
         radius = self.config.trail_cover_m / ctx.map.grid.cell_m
-        alpha = np.array([bool(open_paths[n]) for n in neighbors])
+        alpha = has_open = np.array([bool(open_paths[n]) for n in neighbors])
         if self.plus is not None and self.plus.wide_openings_first:
             # exploration reward for wide openings first: a passage is taken once none is left
             wide = np.array([any(rvg.node(p.target).wide_opening for p in open_paths[n]) for n in neighbors])
@@ -330,7 +330,7 @@ class VoronoiSelector:
             result = self.scorer.score(ctx.target, self._contexts(ctx, rvg, neighbors, open_paths))
             _count_llm(ctx, result)
         semantic = None if result is None else result.scores
-        sighted = sighted_choices(result.sighted, np.array([bool(open_paths[n]) for n in neighbors])) \
+        sighted = sighted_choices(result.sighted, has_open) \
             if self.plus is not None and self.plus.follow_sighting and result is not None else None
         if sighted is not None:
             # The target itself shows toward some neighbors: the exploration reward goes to those

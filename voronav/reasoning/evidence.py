@@ -32,5 +32,10 @@ def shows_target(neighbor: NeighborContext, target: str, lut: np.ndarray, catego
     if use_path and any(o.category == target for path in neighbor.paths_objects for o in path):
         return True
     view = neighbor.farsight
-    return use_farsight and view is not None and "semantic" in view \
-        and target in farsight_categories(view, lut, categories, min_share)
+    if not (use_farsight and view is not None and "semantic" in view and target in categories):
+        return False
+    # The one category's pixels, as farsight_categories counts them, without the gather and
+    # histogram over every category (a fifth of the time on a 640x480 view).
+    labels = np.asarray(view["semantic"])
+    ids = np.flatnonzero(lut == list(categories).index(target))
+    return np.count_nonzero(np.isin(labels, ids)) / max(labels.size, 1) >= min_share
