@@ -223,6 +223,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         json_rows,
         load_results,
         markdown_report,
+        run_sources,
         summarize,
         write_csv,
     )
@@ -230,7 +231,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.viz and not args.html:
         raise InputError("--viz names pictures for the page: it needs --html DIR")
     records = load_results(args.results)
-    summaries = summarize(records, **_bootstrap_options(args))
+    summaries = summarize(records, sources=run_sources(args.results), **_bootstrap_options(args))
     if args.json:
         for row in json_rows(summaries):
             print(json.dumps(row))

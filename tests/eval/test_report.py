@@ -15,6 +15,8 @@ from voronav.eval.report import (
     json_rows,
     load_results,
     markdown_report,
+    row_labels,
+    run_sources,
     summarize,
     write_csv,
 )
@@ -236,6 +238,31 @@ def test_several_runs_of_one_agent_warn_on_stderr(tmp_path, capsys):
                                    "(a: r1, r9)")
     assert "not comparable episode for episode" in captured.err
     assert "| a | r9 | 1 |" in captured.out
+
+
+def test_ablation_rows_of_one_agent_are_named_by_their_files(tmp_path, capsys):
+    """Runs of one agent from different files (an agent's ablations) are told apart by the files'
+    names, less the prefix all files share; a lone run of an agent keeps its bare name."""
+    paths = [write(tmp_path / "hard_plus.jsonl", RECORDS[:2]),
+             write(tmp_path / "hard_plus-no-gain.jsonl", [record(i, run="r5") for i in range(2)]),
+             write(tmp_path / "hard_b.jsonl", RECORDS[4:])]
+    assert run_sources(paths) == {"r1": "plus", "r5": "plus-no-gain", "r2": "b"}
+    with pytest.warns(MixedRunsWarning):
+        summaries = summarize(load_results(paths), sources=run_sources(paths), n_resamples=50)
+    assert row_labels(summaries) == ["a (plus)", "a (plus-no-gain)", "b"]
+    with pytest.warns(MixedRunsWarning):  # without sources the run ids tell them apart
+        assert row_labels(summarize(load_results(paths), n_resamples=50)) == ["a (r1)", "a (r5)", "b"]
+    assert [r["source"] for r in json_rows(summaries)] == ["plus", "plus-no-gain", "b"]
+    assert cli.main(["report", *map(str, paths), "--resamples", "50", "--csv", str(tmp_path / "t.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "| a (plus-no-gain) | r5 | 2 |" in out and "| b | r2 | 1 |" in out
+    with open(tmp_path / "t.csv") as f:
+        assert [row["source"] for row in csv.DictReader(f)] == ["plus", "plus-no-gain", "b"]
+    # Two runs in one file share its name: the Run column tells them apart, the label adds nothing.
+    one = write(tmp_path / "one.jsonl", [*RECORDS[:2], record(7, run="r9")])
+    with pytest.warns(MixedRunsWarning):
+        both = summarize(load_results([one]), sources=run_sources([one]), n_resamples=50)
+    assert row_labels(both, with_run=False) == ["a", "a"] and row_labels(both) == ["a (r1)", "a (r9)"]
 
 
 def test_false_targets_per_episode_beside_the_failure_classes():

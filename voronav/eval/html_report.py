@@ -33,9 +33,10 @@ from voronav.eval.report import (
     compare_json,
     group_rows,
     json_rows,
+    row_labels,
 )
 from voronav.eval.stats import N_RESAMPLES, SEED
-from voronav.viz.report_plot import row_labels, save_report_plot
+from voronav.viz.report_plot import save_report_plot
 
 ASSETS = ("report.css", "report.js")  # files of templates/assets, copied to DIR/assets
 PICTURE_FILES = {"picture": ".png", "video": ".mp4", "decisions": ".decisions.jsonl"}  # --save-viz outputs

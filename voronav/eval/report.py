@@ -21,7 +21,7 @@ from __future__ import annotations
 import csv
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -87,6 +87,7 @@ class RunSummary:
     scorer: str | None = None
     privileged: bool = False
     false_targets: float | None = None  # mean false target candidates chased per episode
+    source: str | None = None  # the results file(s) the run came from (:func:`run_sources`)
 
     @property
     def kind_label(self) -> str:
@@ -109,6 +110,22 @@ def load_results(paths: Iterable[str | os.PathLike]) -> list[dict]:
     if not records:
         raise InputError(f"no episode results in {', '.join(map(str, paths))}")
     return records
+
+
+def run_sources(paths: Iterable[str | os.PathLike]) -> dict[str, str]:
+    """Run id -> the results file(s) holding its records, by name: each file's stem, less the
+    part before a "_" that every file's name shares (``plus-none`` for ``hard_plus-none.jsonl``
+    among ``hard_*.jsonl``); several files joined by ", ". What tells apart the rows of an
+    agent's ablations, whose records carry only the agent's name and a run id."""
+    paths = [Path(p) for p in paths]
+    stems = [p.name.removesuffix(".jsonl") for p in paths]
+    shared = os.path.commonprefix(stems) if len(stems) > 1 else ""
+    shared = shared[: shared.rfind("_") + 1]
+    names: dict[str, list[str]] = {}
+    for path, stem in zip(paths, stems):
+        for run in dict.fromkeys(r["run"] for r in read_results(path)):
+            names.setdefault(run, []).append(stem[len(shared):] or stem)
+    return {run: ", ".join(dict.fromkeys(n)) for run, n in names.items()}
 
 
 def _mean(values: Sequence[float]) -> float:
@@ -152,12 +169,13 @@ def _scorer_fields(run: str, records: Sequence[dict]) -> tuple[str | None, str |
     return ", ".join(kinds) or None, ", ".join(scorers) or None, privileged
 
 
-def summarize(records: Sequence[dict], *, confidence: float = CONFIDENCE, n_resamples: int = N_RESAMPLES,
-              seed: int = SEED) -> list[RunSummary]:
+def summarize(records: Sequence[dict], *, sources: Mapping[str, str] | None = None, confidence: float = CONFIDENCE,
+              n_resamples: int = N_RESAMPLES, seed: int = SEED) -> list[RunSummary]:
     """One summary per (agent, run), in order of first appearance, privileged rows after all
     the others, with bootstrap intervals (``n_resamples`` resamples from generator ``seed``,
-    so the same records give the same intervals). A MixedRunsWarning when an agent has rows
-    from several runs."""
+    so the same records give the same intervals). ``sources``: run id -> where its records
+    came from (:func:`run_sources`), kept as the rows' ``source``. A MixedRunsWarning when
+    an agent has rows from several runs."""
     groups = group_rows(records)
     _warn_mixed_runs(groups)
     out = []
@@ -196,6 +214,7 @@ def summarize(records: Sequence[dict], *, confidence: float = CONFIDENCE, n_resa
             scorer_kind=scorer_kind, scorer=scorer, privileged=privileged,
             false_targets=float(np.mean([r["false_targets"] for r in rs])) if all("false_targets" in r for r in rs)
             else None,
+            source=(sources or {}).get(run),
         ))
     # A stable sort: privileged rows keep their order among themselves, after the others.
     return sorted(out, key=lambda s: s.privileged)
@@ -233,10 +252,26 @@ def _interval_text(est: Estimate | None, fmt) -> str:
     return "n/a" if est is None else f"{fmt(est.value)} [{fmt(est.lo)}, {fmt(est.hi)}]"
 
 
-def agent_cell(s: RunSummary) -> str:
-    """The row's agent as the tables show it, its scorer's mark in brackets where it has one
-    (``voronav [privileged]``, ``voronav [trained]``)."""
-    return f"{s.agent} [{s.kind_label}]" if s.kind_label else s.agent
+def row_labels(summaries: Sequence[RunSummary], *, with_run: bool = True) -> list[str]:
+    """The rows' names: the agent; where an agent has several rows, what tells them apart in
+    parentheses (the results file each came from where those differ, else with ``with_run``
+    the run id: tables with a Run column pass False); the scorer's mark in brackets where it
+    has one (``voronav [privileged]``, ``voronav-plus (plus-none)``)."""
+    by_agent: dict[str, list[RunSummary]] = {}
+    for s in summaries:
+        by_agent.setdefault(s.agent, []).append(s)
+    labels = []
+    for s in summaries:
+        rows = by_agent[s.agent]
+        sources = [r.source for r in rows]
+        if len(rows) == 1:
+            apart = None
+        elif s.source and sources.count(s.source) == 1:
+            apart = s.source
+        else:
+            apart = s.run if with_run else None
+        labels.append(s.agent + (f" ({apart})" if apart else "") + (f" [{s.kind_label}]" if s.kind_label else ""))
+    return labels
 
 
 def scorer_text(s: RunSummary) -> str:
@@ -260,9 +295,10 @@ def markdown_report(summaries: Sequence[RunSummary]) -> str:
     with_scorer = any(s.scorer_kind or s.scorer or s.privileged for s in summaries)
     with_fallbacks = any(s.llm_fallbacks is not None for s in summaries)
     lead = ["Agent", "Run", *(["Benchmark"] if with_benchmark else []), *(["Scorer"] if with_scorer else [])]
+    names = row_labels(summaries, with_run=False)
     rows = []
-    for s in summaries:
-        row = [agent_cell(s), s.run, *([s.benchmark or "-"] if with_benchmark else []),
+    for name, s in zip(names, summaries):
+        row = [name, s.run, *([s.benchmark or "-"] if with_benchmark else []),
                *([scorer_text(s)] if with_scorer else []), str(s.n),
                *(_interval_text(s.estimate(m), _pct) for m in RATES), _interval_text(s.estimate("dtg"), _dtg_text),
                f"{s.steps:.1f}"]
@@ -280,23 +316,23 @@ def markdown_report(summaries: Sequence[RunSummary]) -> str:
     if any(s.phase_steps is not None for s in summaries):
         steps = _table(
             ["Agent", "Run", "Steps", *(p.capitalize() for p in STEP_PHASES)],
-            [[agent_cell(s), s.run, f"{s.steps:.1f}",
+            [[name, s.run, f"{s.steps:.1f}",
               *("-" if s.phase_steps is None else f"{s.phase_steps[p]:.1f} ({_pct(s.phase_shares[p])})"
-                for p in STEP_PHASES)] for s in summaries],
+                for p in STEP_PHASES)] for name, s in zip(names, summaries)],
             numeric_from=2,
         )
         text += f"## Where the steps go (mean steps per episode, percent of all steps in brackets)\n\n{steps}\n"
     cats = _categories(summaries)
     per_cat = _table(
         ["Agent", "Run", *cats],
-        [[agent_cell(s), s.run, *(f"{_pct(s.per_category[c][1])} ({s.per_category[c][0]})" if c in s.per_category else "-"
-                            for c in cats)] for s in summaries],
+        [[name, s.run, *(f"{_pct(s.per_category[c][1])} ({s.per_category[c][0]})" if c in s.per_category else "-"
+                        for c in cats)] for name, s in zip(names, summaries)],
         numeric_from=2,
     )
     fails = _table(
         ["Agent", "Run", *(c.capitalize() for c in FAILURE_COLUMNS), "False targets / ep"],
-        [[agent_cell(s), s.run, *(_pct(s.failures[c]) for c in FAILURE_COLUMNS),
-          "-" if s.false_targets is None else f"{s.false_targets:.2f}"] for s in summaries],
+        [[name, s.run, *(_pct(s.failures[c]) for c in FAILURE_COLUMNS),
+          "-" if s.false_targets is None else f"{s.false_targets:.2f}"] for name, s in zip(names, summaries)],
         numeric_from=2,
     )
     return (f"{text}## Success by category (percent, episodes in brackets)\n\n{per_cat}\n"
@@ -316,11 +352,12 @@ def json_rows(summaries: Sequence[RunSummary]) -> list[dict]:
     ``{"mean": m, "episodes": percent with any}``, None where the records lack them;
     ``per_category``: category -> ``{"n": episodes, "success": percent}``; ``failures``:
     FAILURE_COLUMNS entry -> percent of episodes; ``scorer_kind``, ``scorer`` (None where
-    the records carry none) and ``privileged`` (such rows come last and are not ranked)."""
+    the records carry none), ``privileged`` (such rows come last and are not ranked) and
+    ``source`` (the results file(s) of the run; None where not given)."""
     rows = []
     for s in summaries:
         row = {"agent": s.agent, "run": s.run, "benchmark": s.benchmark, "n": s.n, "steps": s.steps,
-               "scorer_kind": s.scorer_kind, "scorer": s.scorer, "privileged": s.privileged}
+               "scorer_kind": s.scorer_kind, "scorer": s.scorer, "privileged": s.privileged, "source": s.source}
         for metric in METRICS:
             est = _shown(s.estimate(metric), metric)
             row[metric] = None if est is None else {"mean": est.value, f"ci{_level(s.confidence)}": [est.lo, est.hi]}
@@ -341,14 +378,14 @@ def write_csv(summaries: Sequence[RunSummary], path: str | os.PathLike) -> Path:
     ``steps_<phase>`` mean steps and ``share_<phase>`` fractions of all steps,
     ``llm_fallbacks`` (mean) and ``llm_fallback_episodes`` (share), ``success_<category>`` /
     ``n_<category>`` per category, ``failure_<class>`` shares, then ``scorer_kind``,
-    ``scorer`` and ``privileged`` (1 for a privileged row, listed last). Empty cells where a
-    row has no value."""
+    ``scorer``, ``privileged`` (1 for a privileged row, listed last) and ``source``. Empty
+    cells where a row has no value."""
     cats = _categories(summaries)
     names = [("dtg_m" if m == "dtg" else m) for m in METRICS]
     header = ["agent", "run", "n", *names, "steps", "benchmark", *(f"{m}_{k}" for m in names for k in ("lo", "hi")),
               *(f"{k}_{p}" for k in ("steps", "share") for p in STEP_PHASES), "llm_fallbacks", "llm_fallback_episodes",
               *(f"{k}_{c}" for c in cats for k in ("n", "success")), *(f"failure_{c}" for c in FAILURE_COLUMNS),
-              "scorer_kind", "scorer", "privileged"]
+              "scorer_kind", "scorer", "privileged", "source"]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
@@ -367,7 +404,7 @@ def write_csv(summaries: Sequence[RunSummary], path: str | os.PathLike) -> Path:
                 per_cat += [n, "" if rate is None else rate]
             w.writerow([s.agent, s.run, s.n, *means, s.steps, s.benchmark or "", *intervals, *phases, *fallbacks,
                         *per_cat, *(s.failures[c] for c in FAILURE_COLUMNS), s.scorer_kind or "", s.scorer or "",
-                        int(s.privileged)])
+                        int(s.privileged), s.source or ""])
     return path
 
 

@@ -16,17 +16,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from voronav.eval.report import RunSummary, group_rows
+from voronav.eval.report import RunSummary, group_rows, row_labels
 
 N_BINS = 5
-
-
-def row_labels(summaries: Sequence[RunSummary]) -> list[str]:
-    """The agent per row, with the run added where an agent has several rows and the scorer's
-    mark where it has one (``[privileged]``, ``[trained]``)."""
-    agents = [s.agent for s in summaries]
-    return [(s.agent if agents.count(s.agent) == 1 else f"{s.agent} ({s.run})")
-            + (f" [{s.kind_label}]" if s.kind_label else "") for s in summaries]
 
 
 def distance_bins(distances: np.ndarray, n_bins: int = N_BINS) -> np.ndarray:
