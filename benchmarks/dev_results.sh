@@ -41,7 +41,7 @@ done
 # not methods: the oracle is privileged, the prior was fitted on these dev houses.
 SCORERS=(none:"--llm none" oracle-ties:"--llm oracle" oracle:"--llm oracle --set agent.plus.semantic_override=true"
          prior:"--llm prior --set agent.plus.semantic_override=true" minilm-override:"--set agent.plus.semantic_override=true"
-         minilm-similarity:"--set reasoning.minilm_method=similarity" minilm-rooms:"--set reasoning.minilm_method=rooms")
+         minilm-rooms:"--set reasoning.minilm_method=rooms")
 for scorer in "${SCORERS[@]}"; do
   name=${scorer%%:*}; read -r -a flags <<< "${scorer#*:}"
   voronav eval "${COMMON[@]}" --agent voronav-plus --set episodes.min_geodesic_m=4.0 "${flags[@]}" \
