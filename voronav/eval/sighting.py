@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from matplotlib.path import Path as MplPath
+from skimage.measure import points_in_poly
 
 from voronav.eval.metrics import EvalConfig
 from voronav.sim.categories import GOAL_CATEGORIES
@@ -69,7 +69,7 @@ def footprint_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     t = np.clip(np.einsum("nmk,mk->nm", ap, ab) / np.maximum(np.einsum("mk,mk->m", ab, ab), 1e-12), 0.0, 1.0)
     nearest = a[None] + t[..., None] * ab[None]
     d = np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
-    d[MplPath(a).contains_points(points)] = 0.0
+    d[points_in_poly(points, a)] = 0.0
     return d
 
 

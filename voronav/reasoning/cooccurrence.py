@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from matplotlib.path import Path as Polygon
+from skimage.measure import points_in_poly
 
 from voronav.errors import InputError
 from voronav.mapping.config import SCENE_CATEGORIES
@@ -65,7 +65,7 @@ def _room_index(house: House, xz: np.ndarray) -> np.ndarray:
     """(n,) index of the room whose floor polygon holds each point (n, 2), -1 for none."""
     out = np.full(len(xz), -1)
     for i, room in enumerate(house.rooms):
-        inside = Polygon(np.asarray(room.polygon, dtype=float)).contains_points(xz) & (out < 0)
+        inside = points_in_poly(xz, np.asarray(room.polygon, dtype=float)) & (out < 0)
         out[inside] = i
     return out
 

@@ -106,9 +106,9 @@ class House:
 
     def room_at(self, x: float, z: float) -> Room | None:
         """The room whose floor polygon contains (x, z), or None."""
-        from matplotlib.path import Path as MplPath
+        from skimage.measure import points_in_poly
 
         for room in self.rooms:
-            if MplPath(room.polygon).contains_point((x, z)):
+            if points_in_poly([(x, z)], room.polygon)[0]:
                 return room
         return None

@@ -17,7 +17,7 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
-from matplotlib.colors import hsv_to_rgb
+from skimage.color import hsv2rgb
 
 from voronav.sim.categories import LabelVocabulary
 from voronav.sim.house import House, HouseObject, Room, Wall
@@ -79,7 +79,7 @@ def category_colour(name: str) -> np.ndarray:
     hue = (h & 0xFFFF) / 0x10000
     sat = 0.45 + 0.4 * ((h >> 16) & 0xFF) / 0xFF
     val = 0.55 + 0.4 * ((h >> 24) & 0xFF) / 0xFF
-    return hsv_to_rgb(np.array([hue, sat, val])).astype(np.float32)
+    return hsv2rgb(np.array([hue, sat, val])).astype(np.float32)
 
 
 def triangulate_polygon(polygon: np.ndarray) -> np.ndarray:
