@@ -227,11 +227,13 @@ def _cmd_report(args: argparse.Namespace) -> int:
         summarize,
         write_csv,
     )
+    from voronav.eval.run_settings import run_identities
 
     if args.viz and not args.html:
         raise InputError("--viz names pictures for the page: it needs --html DIR")
     records = load_results(args.results)
-    summaries = summarize(records, sources=run_sources(args.results), **_bootstrap_options(args))
+    summaries = summarize(records, sources=run_sources(args.results), identities=run_identities(args.results),
+                          **_bootstrap_options(args))
     if args.json:
         for row in json_rows(summaries):
             print(json.dumps(row))

@@ -43,13 +43,13 @@ def episode_set_digest(episodes: Sequence[Episode]) -> str:
     return _digest("\n".join(keys)).hex()[:12]
 
 
-def run_id(agent: str, settings: Settings, seed: int, benchmark: str = "", episode_set: str = "") -> str:
-    """12 hex digits identifying a run: agent name, every setting that can change results, the
-    seed, the benchmark id (``large-v1``; "" outside any benchmark) and the digest of the
-    episode set (:func:`episode_set_digest`, which covers the houses through the episodes'
-    scenes, starts and distances; "" when not given). Output-only settings (frame recording
-    for videos, the LLM cache's location) are left out, so adding ``--save-video`` or moving
-    the cache still resumes the same run."""
+def run_identity(agent: str, settings: Settings, seed: int, benchmark: str = "", episode_set: str = "") -> dict:
+    """What a run id covers, as a JSON-ready dict: ``agent``, ``seed``, ``settings`` (every
+    setting that can change results, nested as :func:`voronav.config.to_dict` gives them) and,
+    where given, ``benchmark`` (``large-v1``) and ``episodes`` (the :func:`episode_set_digest`,
+    which covers the houses through the episodes' scenes, starts and distances). Output-only
+    settings (frame recording for videos, the LLM cache's location, how long a run waits) are
+    left out, so adding ``--save-video`` or moving the cache still resumes the same run."""
     fields = to_dict(settings)
     fields["agent"]["navigator"].pop("record_frames", None)
     fields["reasoning"].pop("cache_path", None)
@@ -59,6 +59,15 @@ def run_id(agent: str, settings: Settings, seed: int, benchmark: str = "", episo
         payload["benchmark"] = benchmark
     if episode_set:  # likewise: callers that name no episode set keep their ids
         payload["episodes"] = episode_set
-    blob = json.dumps(payload, sort_keys=True, default=str)
-    return _digest(blob).hex()[:12]
+    return payload
 
+
+def identity_digest(identity: dict) -> str:
+    """12 hex digits of a :func:`run_identity`: the run id."""
+    return _digest(json.dumps(identity, sort_keys=True, default=str)).hex()[:12]
+
+
+def run_id(agent: str, settings: Settings, seed: int, benchmark: str = "", episode_set: str = "") -> str:
+    """12 hex digits identifying a run: the digest of its :func:`run_identity` (agent name,
+    every setting that can change results, the seed, the benchmark id and the episode set)."""
+    return identity_digest(run_identity(agent, settings, seed, benchmark, episode_set))

@@ -29,6 +29,7 @@ import numpy as np
 
 from voronav.errors import InputError
 from voronav.eval.results import FAILURE_CLASSES, latest_by_key, read_results
+from voronav.eval.run_settings import settings_apart
 from voronav.eval.stats import (
     CONFIDENCE,
     N_RESAMPLES,
@@ -88,6 +89,7 @@ class RunSummary:
     privileged: bool = False
     false_targets: float | None = None  # mean false target candidates chased per episode
     source: str | None = None  # the results file(s) the run came from (:func:`run_sources`)
+    identity: dict | None = None  # what the run id stands for, from the runs file (voronav.eval.run_settings)
 
     @property
     def kind_label(self) -> str:
@@ -169,13 +171,15 @@ def _scorer_fields(run: str, records: Sequence[dict]) -> tuple[str | None, str |
     return ", ".join(kinds) or None, ", ".join(scorers) or None, privileged
 
 
-def summarize(records: Sequence[dict], *, sources: Mapping[str, str] | None = None, confidence: float = CONFIDENCE,
+def summarize(records: Sequence[dict], *, sources: Mapping[str, str] | None = None,
+              identities: Mapping[str, dict] | None = None, confidence: float = CONFIDENCE,
               n_resamples: int = N_RESAMPLES, seed: int = SEED) -> list[RunSummary]:
     """One summary per (agent, run), in order of first appearance, privileged rows after all
     the others, with bootstrap intervals (``n_resamples`` resamples from generator ``seed``,
     so the same records give the same intervals). ``sources``: run id -> where its records
-    came from (:func:`run_sources`), kept as the rows' ``source``. A MixedRunsWarning when
-    an agent has rows from several runs."""
+    came from (:func:`run_sources`), kept as the rows' ``source``; ``identities``: run id ->
+    what it stands for (:func:`voronav.eval.run_settings.run_identities`), kept as the rows'
+    ``identity``. A MixedRunsWarning when an agent has rows from several runs."""
     groups = group_rows(records)
     _warn_mixed_runs(groups)
     out = []
@@ -214,7 +218,7 @@ def summarize(records: Sequence[dict], *, sources: Mapping[str, str] | None = No
             scorer_kind=scorer_kind, scorer=scorer, privileged=privileged,
             false_targets=float(np.mean([r["false_targets"] for r in rs])) if all("false_targets" in r for r in rs)
             else None,
-            source=(sources or {}).get(run),
+            source=(sources or {}).get(run), identity=(identities or {}).get(run),
         ))
     # A stable sort: privileged rows keep their order among themselves, after the others.
     return sorted(out, key=lambda s: s.privileged)
@@ -254,24 +258,28 @@ def _interval_text(est: Estimate | None, fmt) -> str:
 
 def row_labels(summaries: Sequence[RunSummary], *, with_run: bool = True) -> list[str]:
     """The rows' names: the agent; where an agent has several rows, what tells them apart in
-    parentheses (the results file each came from where those differ, else with ``with_run``
-    the run id: tables with a Run column pass False); the scorer's mark in brackets where it
-    has one (``voronav [privileged]``, ``voronav-plus (plus-none)``)."""
-    by_agent: dict[str, list[RunSummary]] = {}
-    for s in summaries:
-        by_agent.setdefault(s.agent, []).append(s)
-    labels = []
-    for s in summaries:
-        rows = by_agent[s.agent]
-        sources = [r.source for r in rows]
-        if len(rows) == 1:
-            apart = None
-        elif s.source and sources.count(s.source) == 1:
-            apart = s.source
-        else:
-            apart = s.run if with_run else None
-        labels.append(s.agent + (f" ({apart})" if apart else "") + (f" [{s.kind_label}]" if s.kind_label else ""))
-    return labels
+    parentheses: the results file each came from where those differ, else the settings in
+    which the runs of one file differ (where their runs files tell), else with ``with_run``
+    the run id (tables with a Run column pass False); then the scorer's mark in brackets
+    where it has one. ``voronav [privileged]``, ``voronav-plus (plus-none)``,
+    ``voronav-plus (agent.plus.unexplored_gain=false)``."""
+    groups: dict[tuple[str, str | None], list[int]] = {}
+    for i, s in enumerate(summaries):
+        groups.setdefault((s.agent, s.source), []).append(i)
+    agents = [s.agent for s in summaries]
+    apart: list[str | None] = [None] * len(summaries)
+    for (agent, source), rows in groups.items():
+        if agents.count(agent) == 1:
+            continue
+        if source and len(rows) == 1:
+            apart[rows[0]] = source
+            continue
+        known = [summaries[i].identity for i in rows]
+        told = settings_apart(known) if all(known) else [""] * len(rows)
+        for i, text in zip(rows, told):
+            apart[i] = text or (summaries[i].run if with_run else None)
+    return [s.agent + (f" ({a})" if a else "") + (f" [{s.kind_label}]" if s.kind_label else "")
+            for s, a in zip(summaries, apart)]
 
 
 def scorer_text(s: RunSummary) -> str:

@@ -39,10 +39,18 @@ import numpy as np
 from voronav.errors import FatalError, InputError
 from voronav.eval import parallel
 from voronav.eval.benchmarks import DEFAULT_BENCHMARK
-from voronav.eval.identity import episode_digest, episode_seed, episode_set_digest, run_id  # noqa: F401 (public here too)
+from voronav.eval.identity import (  # noqa: F401 (public here too)
+    episode_digest,
+    episode_seed,
+    episode_set_digest,
+    identity_digest,
+    run_id,
+    run_identity,
+)
 from voronav.eval.metrics import EvalConfig
 from voronav.eval.records import build_record, error_text
 from voronav.eval.results import ResultsWriter, latest_by_key, read_results, result_key
+from voronav.eval.run_settings import record_run
 from voronav.eval.sighting import (  # noqa: F401 (public here too)
     count_false_targets,
     detection_correct,
@@ -201,7 +209,11 @@ class EpisodeRunner:
     run: str = field(init=False)
 
     def __post_init__(self) -> None:
-        self.run = run_id(self.agent, self.settings, self.seed, self.benchmark, self.episode_set)
+        self.run = identity_digest(self.identity())
+
+    def identity(self) -> dict:
+        """What the run id covers (:func:`~voronav.eval.identity.run_identity`)."""
+        return run_identity(self.agent, self.settings, self.seed, self.benchmark, self.episode_set)
 
     def make_agent(self) -> Agent:
         """One agent for all episodes of a worker; InputError when the factory gives no agent."""
@@ -354,6 +366,7 @@ def evaluate(
     out = Path(out)
     # Opened (and locked) first: it repairs a cut-off last line, and what is done is read under the lock.
     with ResultsWriter(out, wait=wait) as writer:
+        record_run(out, runner.identity())  # RESULTS.jsonl.runs.json: what the run id stands for
         previous = latest_by_key(r for r in read_results(out, missing_ok=True) if r["run"] == runner.run)
         done = {result_key(r): r for r in previous if not (retry_errors and r["error"])}
         wanted: dict[tuple, Episode] = {}
