@@ -158,8 +158,8 @@ def test_a_node_lost_mid_run_leaves_every_episode_recorded_once(ray, tmp_path, m
 def test_a_stalled_run_stops_with_status_3_and_resumes(ray, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv(MARKER, str(tmp_path / "hung"))  # the local Ray workers inherit it
     out = tmp_path / "ray.jsonl"
-    command = _eval_command("HangsOnceAgent", out, "--ray", "local", "--workers", "2", "--set=eval.stall_timeout_s=45")
-    assert cli.main(command) == 3
+    command = functools.partial(_eval_command, "HangsOnceAgent", out, "--ray", "local", "--workers", "2")
+    assert cli.main(command("--set=eval.stall_timeout_s=45")) == 3
     err = capsys.readouterr().err
     assert "no episode finished and no Ray worker started for 45 s (eval.stall_timeout_s)" in err
     assert "waiting for 1 episode(s) running on Ray workers (house 'generated-0-" in err
@@ -168,7 +168,7 @@ def test_a_stalled_run_stops_with_status_3_and_resumes(ray, tmp_path, monkeypatc
     # The same run resumes (the stall timeout is not part of the run's identity); the marker exists,
     # so nothing hangs now. A longer timeout: on a loaded machine starting the workers again can
     # take long, and that is not what this test is about.
-    assert cli.main([*command[:-1], "--set=eval.stall_timeout_s=300"]) == 0
+    assert cli.main(command("--set=eval.stall_timeout_s=300")) == 0
     records = read_results(out)
     assert records[: len(first)] == first and len(records) == 6 and _each_once(records)
     assert cli.main(_eval_command("HangsOnceAgent", tmp_path / "local.jsonl")) == 0

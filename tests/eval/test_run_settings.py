@@ -6,6 +6,7 @@ import json
 import pytest
 
 from voronav import cli
+from voronav.errors import InputError
 from voronav.eval.identity import identity_digest
 from voronav.eval.report import MixedRunsWarning, load_results, row_labels, summarize
 from voronav.eval.results import ResultsFileError, read_results
@@ -38,8 +39,13 @@ def test_evaluate_writes_each_run_once_and_resumes_with_it(tmp_path):
     houses, episodes = load_benchmark(settings, "generated:2:0", per_house=1)
     out = tmp_path / "r.jsonl"
     runner = EpisodeRunner("wander", settings, seed=5, factory=WanderAgent)
+    with pytest.raises(InputError):  # a run that fails before any episode leaves no runs file
+        evaluate(runner, [], episodes, out, progress=False)
+    assert not runs_path(out).exists()
     evaluate(runner, houses, episodes[:1], out, progress=False)
-    evaluate(runner, houses, episodes, out, progress=False)  # resumes: the run is listed once
+    written = runs_path(out).read_bytes(), runs_path(out).stat().st_mtime_ns
+    evaluate(runner, houses, episodes, out, progress=False)  # resumes: the file is not written again
+    assert (runs_path(out).read_bytes(), runs_path(out).stat().st_mtime_ns) == written
     other = EpisodeRunner("wander", load_settings(None, [*SMALL, "env.max_steps=20"]), seed=5, factory=WanderAgent)
     evaluate(other, houses, episodes[:1], out, progress=False)
     runs = read_runs(out)
@@ -47,7 +53,8 @@ def test_evaluate_writes_each_run_once_and_resumes_with_it(tmp_path):
     assert all(identity_digest(identity) == run for run, identity in runs.items())  # the ids are the digests
     assert runs[runner.run]["settings"]["env"]["max_steps"] == 30 and runs[runner.run]["seed"] == 5
     assert settings_apart([runs[runner.run], runs[other.run]]) == ["env.max_steps=30", "env.max_steps=20"]
-    assert record_run(out, runs[runner.run]) == runner.run and read_runs(out) == runs  # already there: unchanged
+    before = runs_path(out).stat().st_mtime_ns
+    assert record_run(out, runs[runner.run]) == runner.run and runs_path(out).stat().st_mtime_ns == before
 
 
 def test_a_bad_runs_file_is_named_and_the_results_stay(tmp_path):
@@ -83,3 +90,8 @@ def test_report_names_the_runs_of_one_file_by_their_settings(tmp_path, capsys):
     assert f"| {AGENT} (env.max_steps=20) |" in text
     runs = json.loads(runs_path(out).read_text())["runs"]
     assert {r["agent"] for r in runs.values()} == {AGENT}
+    # A runs file the report cannot read only costs the names: a warning that names it, run ids instead.
+    runs_path(out).write_text("{")
+    with pytest.warns(MixedRunsWarning), pytest.warns(UserWarning, match=r"sweep\.jsonl\.runs\.json: not a runs file"):
+        assert row_labels(summarize(records, identities=run_identities([out]), n_resamples=20)) == [
+            f"{AGENT} ({r})" for r in dict.fromkeys(r["run"] for r in records)]

@@ -366,6 +366,12 @@ def test_config_validation_and_factory(chat_server, api_key, tmp_path):
         LLMConfig(timeout_s=0)
     with pytest.raises(ConfigError):
         from_dict(LLMConfig, {"timeout": 3})
+    # Settings are written beside the results (RESULTS.jsonl.runs.json): no field may hold a secret,
+    # and the errors do not repeat one.
+    for bad in ({"api_key_env": "sk-live-123"}, {"base_url": "http://user:sk-live-123@localhost:8000/v1"}):
+        with pytest.raises(ValueError, match="api_key_env|base_url") as err:
+            LLMConfig(**bad)
+        assert "sk-live-123" not in str(err.value)
     cfg = from_dict(LLMConfig, {"backend": "openai:test-model", "base_url": chat_server.url,
                                 "cache_path": str(tmp_path / "c.sqlite"), "max_retries": 0})
     assert cfg.model == "test-model" and LLMConfig().model is None

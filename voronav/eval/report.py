@@ -18,6 +18,7 @@ be deployed; rows of a trained scorer are marked as trained.
 
 from __future__ import annotations
 
+import collections
 import csv
 import os
 import warnings
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from voronav.errors import InputError
-from voronav.eval.results import FAILURE_CLASSES, latest_by_key, read_results
+from voronav.eval.results import FAILURE_CLASSES, TruncatedResultsWarning, latest_by_key, read_results
 from voronav.eval.run_settings import settings_apart
 from voronav.eval.stats import (
     CONFIDENCE,
@@ -115,18 +116,22 @@ def load_results(paths: Iterable[str | os.PathLike]) -> list[dict]:
 
 
 def run_sources(paths: Iterable[str | os.PathLike]) -> dict[str, str]:
-    """Run id -> the results file(s) holding its records, by name: each file's stem, less the
-    part before a "_" that every file's name shares (``plus-none`` for ``hard_plus-none.jsonl``
-    among ``hard_*.jsonl``); several files joined by ", ". What tells apart the rows of an
-    agent's ablations, whose records carry only the agent's name and a run id."""
-    paths = [Path(p) for p in paths]
+    """Run id -> the results file(s) holding its records, by name: each file's name less a
+    ``.jsonl`` suffix and less the part before a "_" that every file's name shares
+    (``plus-none`` for ``hard_plus-none.jsonl`` among ``hard_*.jsonl``); several files
+    joined by ", ". What tells apart the rows of an agent's ablations, whose records carry
+    only the agent's name and a run id. Read after :func:`load_results`, so its warnings
+    (a cut-off last line) are not given twice."""
+    paths = list(dict.fromkeys(Path(p) for p in paths))
     stems = [p.name.removesuffix(".jsonl") for p in paths]
     shared = os.path.commonprefix(stems) if len(stems) > 1 else ""
     shared = shared[: shared.rfind("_") + 1]
     names: dict[str, list[str]] = {}
-    for path, stem in zip(paths, stems):
-        for run in dict.fromkeys(r["run"] for r in read_results(path)):
-            names.setdefault(run, []).append(stem[len(shared):] or stem)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TruncatedResultsWarning)
+        for path, stem in zip(paths, stems):
+            for run in dict.fromkeys(r["run"] for r in read_results(path)):
+                names.setdefault(run, []).append(stem[len(shared):] or stem)
     return {run: ", ".join(dict.fromkeys(n)) for run, n in names.items()}
 
 
@@ -267,6 +272,7 @@ def row_labels(summaries: Sequence[RunSummary], *, with_run: bool = True) -> lis
     for i, s in enumerate(summaries):
         groups.setdefault((s.agent, s.source), []).append(i)
     agents = [s.agent for s in summaries]
+    sources_of = collections.Counter(agent for agent, _ in groups)
     apart: list[str | None] = [None] * len(summaries)
     for (agent, source), rows in groups.items():
         if agents.count(agent) == 1:
@@ -276,8 +282,10 @@ def row_labels(summaries: Sequence[RunSummary], *, with_run: bool = True) -> lis
             continue
         known = [summaries[i].identity for i in rows]
         told = settings_apart(known) if all(known) else [""] * len(rows)
+        # The file too where the agent's other rows are named by theirs.
+        lead = f"{source}: " if source and sources_of[agent] > 1 else ""
         for i, text in zip(rows, told):
-            apart[i] = text or (summaries[i].run if with_run else None)
+            apart[i] = f"{lead}{text}" if text else (summaries[i].run if with_run else None)
     return [s.agent + (f" ({a})" if a else "") + (f" [{s.kind_label}]" if s.kind_label else "")
             for s, a in zip(summaries, apart)]
 

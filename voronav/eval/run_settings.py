@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -57,16 +58,23 @@ def record_run(results: str | os.PathLike, identity: dict) -> str:
         runs[run] = identity
         path = runs_path(results)
         tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps({"runs": runs}, indent=1, sort_keys=True) + "\n")
+        with open(tmp, "w") as f:
+            f.write(json.dumps({"runs": runs}, indent=1, sort_keys=True) + "\n")
+            f.flush()
+            os.fsync(f.fileno())  # on disk before it replaces the old one, as the results lines are
         os.replace(tmp, path)
     return run
 
 
 def run_identities(paths: Iterable[str | os.PathLike]) -> dict[str, dict]:
-    """Run id -> identity over the runs files of all results ``paths`` (where they have one)."""
+    """Run id -> identity over the runs files of all results ``paths`` (where they have one).
+    A runs file that cannot be read is left out with a warning naming it: it only names rows."""
     out: dict[str, dict] = {}
     for p in paths:
-        out.update(read_runs(p))
+        try:
+            out.update(read_runs(p))
+        except ResultsFileError as e:
+            warnings.warn(f"{e}; its runs are named by run id", stacklevel=2)
     return out
 
 
@@ -85,7 +93,8 @@ def settings_apart(identities: Sequence[dict]) -> list[str]:
     """For each identity, what sets it apart from the others: ``name=value`` for each setting
     (dotted, as ``--set`` takes it), ``seed``, ``benchmark`` or ``episodes`` whose value is
     not the same in all of them, joined by ", " (values as JSON: ``false``, ``0.5``,
-    ``"rooms"``); "" for an identity that differs in none."""
+    ``"rooms"``); a setting an identity lacks (a file of an older version) is not named for
+    it. "" where nothing is left to name."""
     flats = []
     for identity in identities:
         flat = _flat({k: v for k, v in identity.items() if k not in ("agent", "settings")})

@@ -366,7 +366,6 @@ def evaluate(
     out = Path(out)
     # Opened (and locked) first: it repairs a cut-off last line, and what is done is read under the lock.
     with ResultsWriter(out, wait=wait) as writer:
-        record_run(out, runner.identity())  # RESULTS.jsonl.runs.json: what the run id stands for
         previous = latest_by_key(r for r in read_results(out, missing_ok=True) if r["run"] == runner.run)
         done = {result_key(r): r for r in previous if not (retry_errors and r["error"])}
         wanted: dict[tuple, Episode] = {}
@@ -375,6 +374,8 @@ def evaluate(
         todo = [ep for key, ep in wanted.items() if key not in done]
         finished = [done[key] for key in wanted if key in done]
         chunks = _house_chunks(houses, todo)
+        if todo or finished:  # RESULTS.jsonl.runs.json: what the run id stands for, once it has results
+            record_run(out, runner.identity())
         if ray_address is not None:
             stream = parallel.run_ray(runner, chunks, ray_address, workers)
         elif (workers or 1) > 1 and len(chunks) > 1:

@@ -4,6 +4,8 @@ endpoint, where answers are cached, and what tokens cost."""
 from __future__ import annotations
 
 import math
+import re
+import urllib.parse
 from dataclasses import dataclass
 
 # The offline scorer (sentence embeddings, no network), the default.
@@ -92,8 +94,16 @@ class LLMConfig:
             raise ValueError(f"LLMConfig.max_retries: expected an integer >= 0, got {self.max_retries!r}")
         if self.max_tokens < 1:
             raise ValueError(f"LLMConfig.max_tokens: expected a positive integer, got {self.max_tokens!r}")
-        if not self.api_key_env:
-            raise ValueError("LLMConfig.api_key_env: expected the name of an environment variable, got ''")
+        # Settings are written out beside results (RESULTS.jsonl.runs.json), so neither field may
+        # carry a secret: the messages do not repeat the value either.
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", self.api_key_env):
+            raise ValueError("LLMConfig.api_key_env: expected the name of an environment variable (letters, digits "
+                             "and _, not starting with a digit); got something else, not shown in case it is a key")
+        if self.base_url is not None:
+            url = urllib.parse.urlsplit(self.base_url)
+            if url.username is not None or url.password is not None:
+                raise ValueError("LLMConfig.base_url: expected no user name or password in the URL (the key comes "
+                                 "from the environment variable api_key_env); the URL is not shown")
 
     @property
     def model(self) -> str | None:
