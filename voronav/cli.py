@@ -221,9 +221,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from voronav.errors import InputError
     from voronav.eval.report import (
         json_rows,
-        load_results,
+        load_results_and_sources,
         markdown_report,
-        run_sources,
         summarize,
         write_csv,
     )
@@ -231,8 +230,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     if args.viz and not args.html:
         raise InputError("--viz names pictures for the page: it needs --html DIR")
-    records = load_results(args.results)
-    summaries = summarize(records, sources=run_sources(args.results), identities=run_identities(args.results),
+    records, sources = load_results_and_sources(args.results)
+    summaries = summarize(records, sources=sources, identities=run_identities(args.results),
                           **_bootstrap_options(args))
     if args.json:
         for row in json_rows(summaries):

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from voronav.errors import InputError
-from voronav.eval.results import FAILURE_CLASSES, TruncatedResultsWarning, latest_by_key, read_results
+from voronav.eval.results import FAILURE_CLASSES, latest_by_key, read_results
 from voronav.eval.run_settings import settings_apart
 from voronav.eval.stats import (
     CONFIDENCE,
@@ -105,14 +105,20 @@ class RunSummary:
         return None if mean is None else Estimate(mean, *self.intervals[metric])
 
 
+def load_results_and_sources(paths: Iterable[str | os.PathLike]) -> tuple[list[dict], dict[str, str]]:
+    """:func:`load_results` and :func:`run_sources` of ``paths``, each file read once."""
+    paths = list(dict.fromkeys(Path(p) for p in paths))
+    files = [(p, read_results(p)) for p in paths]
+    records = latest_by_key(r for _, rs in files for r in rs)
+    if not records:
+        raise InputError(f"no episode results in {', '.join(map(str, paths))}")
+    return records, _source_names([(p, (r["run"] for r in rs)) for p, rs in files])
+
+
 def load_results(paths: Iterable[str | os.PathLike]) -> list[dict]:
     """Episode results of all ``paths`` (one record per result key, the last seen);
     ResultsFileError naming file and line on a bad line, InputError when there are none."""
-    paths = list(paths)
-    records = latest_by_key(r for p in paths for r in read_results(p))
-    if not records:
-        raise InputError(f"no episode results in {', '.join(map(str, paths))}")
-    return records
+    return load_results_and_sources(paths)[0]
 
 
 def run_sources(paths: Iterable[str | os.PathLike]) -> dict[str, str]:
@@ -120,18 +126,19 @@ def run_sources(paths: Iterable[str | os.PathLike]) -> dict[str, str]:
     ``.jsonl`` suffix and less the part before a "_" that every file's name shares
     (``plus-none`` for ``hard_plus-none.jsonl`` among ``hard_*.jsonl``); several files
     joined by ", ". What tells apart the rows of an agent's ablations, whose records carry
-    only the agent's name and a run id. Read after :func:`load_results`, so its warnings
-    (a cut-off last line) are not given twice."""
-    paths = list(dict.fromkeys(Path(p) for p in paths))
-    stems = [p.name.removesuffix(".jsonl") for p in paths]
+    only the agent's name and a run id."""
+    return load_results_and_sources(paths)[1]
+
+
+def _source_names(files: Sequence[tuple[Path, Iterable[str]]]) -> dict[str, str]:
+    """:func:`run_sources` of (path, run ids of its records) pairs."""
+    stems = [p.name.removesuffix(".jsonl") for p, _ in files]
     shared = os.path.commonprefix(stems) if len(stems) > 1 else ""
     shared = shared[: shared.rfind("_") + 1]
     names: dict[str, list[str]] = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TruncatedResultsWarning)
-        for path, stem in zip(paths, stems):
-            for run in dict.fromkeys(r["run"] for r in read_results(path)):
-                names.setdefault(run, []).append(stem[len(shared):] or stem)
+    for (_, runs), stem in zip(files, stems):
+        for run in dict.fromkeys(runs):
+            names.setdefault(run, []).append(stem[len(shared):] or stem)
     return {run: ", ".join(dict.fromkeys(n)) for run, n in names.items()}
 
 
