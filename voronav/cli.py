@@ -136,19 +136,11 @@ def _brief_warnings(command: str):
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from voronav.eval.benchmarks import select_benchmark
+    from voronav.api import default_results_path, evaluate_task, load_task
     from voronav.errors import FatalError
     from voronav.eval.parallel import StalledError, WorkerError
     from voronav.eval.results import ResultsFileLocked
-    from voronav.eval.runner import (
-        DEFAULT_PER_HOUSE,
-        EpisodeRunner,
-        default_agent,
-        episode_set_digest,
-        evaluate,
-        load_benchmark,
-    )
-    from voronav.settings import load_settings
+    from voronav.eval.runner import DEFAULT_AGENT
 
     overrides = list(args.set)
     for flag, field in ((args.llm, "backend"), (args.llm_base_url, "base_url"), (args.llm_cache, "cache_path")):
@@ -156,33 +148,19 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             overrides.append(f"reasoning.{field}={json.dumps(flag)}")
     if args.save_video:
         overrides.append("agent.navigator.record_frames=true")
-    bench = select_benchmark(args.benchmark, houses=args.houses, episodes=args.episodes,
-                             per_house=args.per_house, episode_seed=args.episode_seed)
-    # The benchmark's settings go over --config, the command's own --set over them.
-    settings = load_settings(args.config, [*(bench.overrides if bench else ()), *overrides])
-    # All episodes, then the first --limit: the run id covers the whole set, so growing the
-    # limit later resumes the same run.
-    if bench is not None:
-        houses, episodes = load_benchmark(settings, bench.houses, per_house=bench.per_house,
-                                          episode_seed=bench.episode_seed)
-    else:
-        per_house = DEFAULT_PER_HOUSE if args.per_house is None else args.per_house
-        houses, episodes = load_benchmark(settings, args.houses, args.episodes, per_house=per_house,
-                                          episode_seed=args.episode_seed or 0)
-    episode_set = episode_set_digest(episodes)
-    episodes = episodes[: args.limit]
-    agent = args.agent or default_agent()
-    out = args.out or f"results/{agent.replace(':', '.')}.jsonl"
+    task = load_task(benchmark=args.benchmark, houses=args.houses, episodes=args.episodes, per_house=args.per_house,
+                     episode_seed=args.episode_seed, settings=args.config, overrides=overrides)
+    agent = args.agent or DEFAULT_AGENT
+    out = args.out or default_results_path(agent)
     on_episode = None
     if args.save_viz:
         from voronav.viz.episode_plot import EpisodeVisualizer
 
-        on_episode = EpisodeVisualizer(args.save_viz, settings.agent.rvg, video=args.save_video)
-    runner = EpisodeRunner(agent, settings, args.seed, on_episode=on_episode, benchmark=bench.id if bench else "",
-                           episode_set=episode_set)
+        on_episode = EpisodeVisualizer(args.save_viz, task.settings.agent.rvg, video=args.save_video)
     try:
-        summary = evaluate(runner, houses, episodes, out, workers=args.workers, ray_address=args.ray,
-                           retry_errors=args.retry_errors, progress=not args.quiet, wait=args.wait)
+        summary = evaluate_task(agent, task, out, limit=args.limit, seed=args.seed, workers=args.workers,
+                                ray_address=args.ray, retry_errors=args.retry_errors, wait=args.wait,
+                                progress=not args.quiet, on_episode=on_episode)
     except KeyboardInterrupt:
         print(f"voronav eval: interrupted; the finished episodes are in {out}, run the same command to resume",
               file=sys.stderr)

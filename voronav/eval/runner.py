@@ -24,7 +24,6 @@ episode it interrupted is not recorded, and the same call resumes once the cause
 from __future__ import annotations
 
 import functools
-import importlib
 import os
 import time
 import traceback
@@ -63,6 +62,7 @@ from voronav.eval.sighting import (  # noqa: F401 (public here too)
 from voronav.planning.agent_api import Agent, AgentStats
 from voronav.planning.agents import scorer_backend
 from voronav.reasoning.config import scorer_kind
+from voronav.registry import AGENT_GROUP, load_factory, registered
 from voronav.sim.env import ObjectNavEnv, frames_at
 from voronav.sim.episodes import Episode, load_episodes, sample_episodes
 from voronav.sim.goals import GoalDistanceCache, GoalOracle
@@ -86,39 +86,24 @@ EpisodeCallback = Callable[[ObjectNavEnv, Agent, dict], None]
 # --- agents -------------------------------------------------------------------------------------
 
 
-def default_agent() -> str:
-    """:data:`DEFAULT_AGENT`, or while the registry lacks it, the last of its AGENT_NAMES."""
-    try:
-        from voronav.planning.agents import AGENT_NAMES
-    except ImportError:
-        return DEFAULT_AGENT
-    return DEFAULT_AGENT if DEFAULT_AGENT in AGENT_NAMES or not AGENT_NAMES else AGENT_NAMES[-1]
-
-
 def load_agent_factory(name: str) -> AgentFactory:
     """Factory ``settings -> Agent`` of an agent name: one of
-    ``voronav.planning.agents.AGENT_NAMES``, or ``MODULE:ATTR`` naming any importable callable
-    (whether it returns an agent is checked when it is called, :meth:`EpisodeRunner.make_agent`)."""
-    if ":" in name:
-        module, _, attr = name.partition(":")
-        try:
-            factory = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise InputError(f"agent {name!r}: cannot import {attr!r} from module {module!r} ({exc})") from None
-        if not callable(factory):
-            raise InputError(f"agent {name!r}: {module}.{attr} is a {type(factory).__name__}, not a factory "
-                             "(a callable settings -> Agent)")
-        return factory
+    ``voronav.planning.agents.AGENT_NAMES``, a name an installed package registers in the
+    ``voronav.agents`` entry points, or ``MODULE:ATTR`` naming any importable callable
+    (:mod:`voronav.registry`; whether it returns an agent is checked when it is called,
+    :meth:`EpisodeRunner.make_agent`)."""
+    from voronav.planning.agents import AGENT_NAMES, make_agent
+
+    if name in AGENT_NAMES:
+        return functools.partial(make_agent, name)
     try:
-        from voronav.planning.agents import AGENT_NAMES, make_agent
-    except ImportError as exc:
-        raise InputError(
-            f"agent {name!r}: the agent registry voronav.planning.agents cannot be imported ({exc}); "
-            "name a factory as MODULE:ATTR instead"
-        ) from None
-    if name not in AGENT_NAMES:
-        raise InputError(f"unknown agent {name!r}; expected one of {list(AGENT_NAMES)} or MODULE:ATTR")
-    return functools.partial(make_agent, name)
+        return load_factory(name, AGENT_GROUP, "agent")
+    except InputError as exc:
+        if ":" in name or name in registered(AGENT_GROUP):
+            raise
+        raise InputError(f"unknown agent {name!r}; expected one of {list(AGENT_NAMES)}, a name registered in the "
+                         f"{AGENT_GROUP} entry points ({', '.join(sorted(registered(AGENT_GROUP))) or 'none installed'}) "
+                         "or MODULE:ATTR") from None
 
 
 def agent_pixels(settings: Settings) -> tuple[PixelGrid, ...] | None:

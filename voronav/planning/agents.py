@@ -81,14 +81,20 @@ AGENT_NAMES: tuple[str, ...] = ("random", "frontier", "voronoi", "voronav", "l3m
                                 "voronav-plus", "shortest-path")
 
 
-def make_scorer(reasoning, label_names, categories, use_path: bool = True, use_farsight: bool = True):
+def make_scorer(reasoning, label_names, categories, use_path: bool = True, use_farsight: bool = True,
+                settings=None):
     """The semantic scorer of ``reasoning.backend`` (:class:`voronav.reasoning.config.LLMConfig`):
     ``minilm`` (offline sentence embeddings), ``openai:MODEL`` (an OpenAI-compatible chat
-    endpoint), ``none`` (neutral), ``prior`` (the co-occurrence prior of ``reasoning.prior_path``)
-    or ``oracle`` (privileged). Farsight views are captioned from the simulator's semantic
-    frames (the built-in simulator's captioner)."""
+    endpoint), ``local[:PATH]`` (a GGUF model on the llama.cpp server at ``reasoning.base_url``,
+    :mod:`voronav.reasoning.local_server`), ``none`` (neutral), ``prior`` (the co-occurrence prior of ``reasoning.prior_path``),
+    ``oracle`` (privileged), or a scorer from outside the project (a ``voronav.scorers`` entry
+    point or ``MODULE:ATTR``: a factory called with ``settings``, the run's
+    :class:`voronav.settings.Settings`, which ``use_path`` and ``use_farsight`` do not reach). Farsight views are captioned from the
+    simulator's semantic frames (the built-in simulator's captioner)."""
     from voronav.reasoning import config as rc
 
+    if rc.is_custom(reasoning.backend):
+        return make_custom_scorer(reasoning.backend, settings)
     if reasoning.backend == rc.NONE_BACKEND:
         return NeutralScorer()
     if reasoning.backend == rc.ORACLE_BACKEND:
@@ -111,7 +117,24 @@ def make_scorer(reasoning, label_names, categories, use_path: bool = True, use_f
     from voronav.reasoning.llm_client import make_client
     from voronav.reasoning.llm_scorer import LLMScorer
 
+    # openai:MODEL and local[:PATH] alike: a chat model behind an OpenAI-compatible endpoint.
+    # make_client points a local backend at its loopback server (reasoning.base_url), asks for
+    # the model file's name (the name that server reports) and caches answers by the file.
     return LLMScorer(make_client(reasoning), captioner, use_path=use_path, use_farsight=use_farsight)
+
+
+def make_custom_scorer(backend: str, settings):
+    """The scorer that factory ``backend`` (``voronav.scorers`` entry point or ``MODULE:ATTR``)
+    builds from ``settings``; InputError, one line, when it cannot be imported or gives no
+    scorer (an object with ``score(target, neighbors) -> ScoreResult``)."""
+    from voronav.errors import InputError
+    from voronav.registry import SCORER_GROUP, load_factory
+
+    scorer = load_factory(backend, SCORER_GROUP, "scorer")(settings)
+    if not callable(getattr(scorer, "score", None)):
+        raise InputError(f"scorer {backend!r}: the factory returned a {type(scorer).__name__}, not a scorer (it lacks "
+                         "score); expected a callable settings -> SemanticScorer (see voronav.planning.scoring)")
+    return scorer
 
 
 def scorer_backend(name: str, settings) -> str:
@@ -141,13 +164,13 @@ def make_agent(name: str, settings) -> Navigator:
         selector = VoronoiSelector(config.selector, config.rvg)
     elif name == "l3mvn":
         # L3MVN scores frontiers from the objects around them; it has no farsight images.
-        selector = L3MVNSelector(config.selector, make_scorer(settings.reasoning, label_names, config.map.categories, True, False))
+        selector = L3MVNSelector(config.selector, make_scorer(settings.reasoning, label_names, config.map.categories, True, False, settings))
     elif name == "voronav-plus":
-        selector = VoronoiSelector(config.selector, config.rvg, make_scorer(settings.reasoning, label_names, config.map.categories), config.plus)
+        selector = VoronoiSelector(config.selector, config.rvg, make_scorer(settings.reasoning, label_names, config.map.categories, settings=settings), config.plus)
     else:
         use_path, use_farsight = _SEMANTIC_AGENTS[name]
         selector = VoronoiSelector(config.selector, config.rvg,
-                                   make_scorer(settings.reasoning, label_names, config.map.categories, use_path, use_farsight))
+                                   make_scorer(settings.reasoning, label_names, config.map.categories, use_path, use_farsight, settings))
     floors = config.floors if config.floors.mode == "always" or (config.floors.mode == "auto" and name in FLOOR_AWARE_AGENTS) \
         else None
     map_config = config.map

@@ -35,6 +35,7 @@ Actions are Habitat's ids: 0 Stop, 1 MoveForward, 2 TurnLeft, 3 TurnRight, 4 Loo
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from collections.abc import Mapping, Sequence
@@ -212,6 +213,14 @@ class Observation(dict):
             b.fill(self._env.renderer, self._pose, rays)
             b.grids = frozenset({EVERY_PIXEL}) if grid == EVERY_PIXEL else b.grids | {grid}
         return self
+
+    # A copy or a pickle is a plain dict of the arrays as cast so far: the env it could cast
+    # more from (renderer, BVH) neither copies nor travels.
+    def __deepcopy__(self, memo: dict) -> dict:
+        return {key: copy.deepcopy(value, memo) for key, value in self.items()}
+
+    def __reduce__(self):
+        return dict, (dict(self),)
 
 
 def frames_at(observation: Mapping, grid: PixelGrid = EVERY_PIXEL) -> Mapping:
