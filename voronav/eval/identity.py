@@ -49,10 +49,25 @@ def run_identity(agent: str, settings: Settings, seed: int, benchmark: str = "",
     where given, ``benchmark`` (``large-v1``) and ``episodes`` (the :func:`episode_set_digest`,
     which covers the houses through the episodes' scenes, starts and distances). Output-only
     settings (frame recording for videos, the LLM cache's location, how long a run waits) are
-    left out, so adding ``--save-video`` or moving the cache still resumes the same run."""
+    left out, so adding ``--save-video`` or moving the cache still resumes the same run. So is
+    a ``local`` model's server address (a free port picked per run: the model file is in the
+    backend) and how long its start is waited for; the local server's settings count only for
+    a local backend, and ``reasoning.response_format`` only where it constrains answers, so
+    the ids of runs from before those settings existed stay the same."""
+    from voronav.reasoning.config import is_local_model
+
     fields = to_dict(settings)
     fields["agent"]["navigator"].pop("record_frames", None)
     fields["reasoning"].pop("cache_path", None)
+    reasoning = fields["reasoning"]
+    reasoning.pop("local_startup_timeout_s", None)
+    if is_local_model(settings.reasoning.backend):
+        reasoning.pop("base_url", None)
+    else:  # settings of a local model's server change nothing else: runs of other backends keep their ids
+        for name in ("local_context", "local_threads", "local_chat_format"):
+            reasoning.pop(name, None)
+        if settings.reasoning.wire_response_format == "none":  # unconstrained, as before the setting existed
+            reasoning.pop("response_format", None)
     fields["eval"].pop("stall_timeout_s", None)  # how long a run waits changes no result
     payload = {"agent": agent, "seed": int(seed), "settings": fields}
     if benchmark:  # only then, so runs outside any benchmark keep their ids

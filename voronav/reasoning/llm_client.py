@@ -16,6 +16,11 @@ LLMError, which the scorer may answer with a fallback.
 
 The ``openai`` package (the ``llm`` extra) is imported when a client is built, so a missing
 package is one clear InputError, not an ImportError from deep inside the agent factory.
+
+A ``local`` backend (:mod:`voronav.reasoning.local_server`) is the same client at the
+loopback server started for the run; its cached answers are keyed by the model file, not by
+the server's (random) port, so a rerun replays them; it is sent no API key and ignores proxy
+variables, so its requests never leave 127.0.0.1.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from urllib.parse import urlsplit, urlunsplit
 
 from voronav.errors import FatalError, InputError
 from voronav.reasoning.cache import CachedResponse, ResponseCache, cache_key
-from voronav.reasoning.config import LLMConfig, OFFLINE_BACKEND
+from voronav.reasoning.config import LLMConfig, OFFLINE_BACKEND, is_local_model
 
 log = logging.getLogger(__name__)
 
@@ -65,9 +70,29 @@ class ChatResponse:
         return self.prompt_tokens + self.completion_tokens
 
 
+WIRE_FORMATS = ("json_object", "json_schema", "none")
+# A JSON schema the answer must follow, with a name for it (e.g. "probabilities").
+AnswerSchema = tuple[str, dict]
+
+
 class ChatClient(Protocol):
-    def complete(self, messages: list[dict], *, max_tokens: int | None = None) -> ChatResponse:
-        """Answer a chat (``[{"role": "system"|"user"|"assistant", "content": str}, ...]``)."""
+    def complete(self, messages: list[dict], *, max_tokens: int | None = None,
+                 cacheable: Callable[[str], bool] | None = None, schema: AnswerSchema | None = None) -> ChatResponse:
+        """Answer a chat (``[{"role": "system"|"user"|"assistant", "content": str}, ...]``);
+        ``schema``: the answer's JSON schema, which a client may ask its server to enforce."""
+
+
+def wire_response_format(mode: str, schema: AnswerSchema | None) -> dict | None:
+    """The request's ``response_format`` for ``mode`` (LLMConfig.wire_response_format:
+    json_object, json_schema or none) and ``schema``; None when nothing is constrained."""
+    if schema is None or mode == "none":
+        return None
+    name, body = schema
+    if mode == "json_object":  # llama-cpp-python's server: the schema becomes a grammar
+        return {"type": "json_object", "schema": body}
+    if mode == "json_schema":  # OpenAI's structured outputs (also vLLM, llama.cpp's C++ server)
+        return {"type": "json_schema", "json_schema": {"name": name, "schema": body, "strict": True}}
+    raise ValueError(f"response_format: expected one of {', '.join(WIRE_FORMATS)}, got {mode!r}")
 
 
 class LLMError(RuntimeError):
@@ -182,7 +207,11 @@ class OpenAIChatClient:
     ``backoff_max_s``, at least the server's Retry-After, times a jitter factor in [0.5, 1]),
     and no retry starts once ``give_up_after_s`` seconds have passed since the first try.
     ``seed``, ``sleep`` and ``clock`` make the waits reproducible and testable. ``cache``
-    answers repeated requests without the network.
+    answers repeated requests without the network. ``response_format``: how a request's
+    answer schema is sent (:func:`wire_response_format`). ``cache_endpoint``: what cached
+    answers are keyed by in place of the endpoint's URL (a local model file's identity).
+    ``loopback``: the server runs on this machine for this run (a ``local`` backend): no API
+    key is sent (not even one that ``api_key_env`` holds) and proxy variables do not apply.
 
     ``network_requests`` counts HTTP tries made by this client, ``cache_hits`` answers
     replayed from the cache.
@@ -206,11 +235,14 @@ class OpenAIChatClient:
         seed: int = 0,
         sleep: Callable[[float], None] = time.sleep,
         clock: Callable[[], float] = time.monotonic,
+        response_format: str = "none",
+        cache_endpoint: str | None = None,
+        loopback: bool = False,
     ):
         if not model:
             raise InputError("OpenAIChatClient: expected a model name, got ''")
         openai = _import_openai()
-        key = os.environ.get(api_key_env, "").strip()
+        key = "" if loopback else os.environ.get(api_key_env, "").strip()
         if not key:
             if base_url is None:
                 raise InputError(
@@ -230,6 +262,10 @@ class OpenAIChatClient:
         self.backoff_s = backoff_s
         self.backoff_max_s = backoff_max_s
         self.give_up_after_s = give_up_after_s
+        if response_format not in WIRE_FORMATS:  # here, not at the first request mid-run
+            raise ValueError(f"OpenAIChatClient.response_format: expected one of {', '.join(WIRE_FORMATS)}, "
+                             f"got {response_format!r}")
+        self.response_format = response_format
         self.network_requests = 0
         self.cache_hits = 0
         self._rng = random.Random(seed)
@@ -238,26 +274,32 @@ class OpenAIChatClient:
         self._secret = key  # kept only to scrub it from error text
         self._openai_error = openai.OpenAIError
         self._sdk = openai.OpenAI(api_key=key, base_url=base_url, max_retries=0,
-                                  timeout=openai.Timeout(timeout_s, connect=connect_timeout_s))
+                                  timeout=openai.Timeout(timeout_s, connect=connect_timeout_s),
+                                  http_client=openai.DefaultHttpxClient(trust_env=False) if loopback else None)
         # Cached answers belong to the endpoint that gave them (the SDK's resolved URL, which
         # also honours OPENAI_BASE_URL), without credentials: two servers that both serve a
         # model called "llama3" do not share answers, and a dead endpoint is not hidden by
-        # another's.
-        self.endpoint = _without_credentials(str(self._sdk.base_url), query=True)
+        # another's. A local model's answers are the model file's, whatever port serves it.
+        self.endpoint = cache_endpoint or _without_credentials(str(self._sdk.base_url), query=True)
         self._where = _without_credentials(str(self._sdk.base_url), query=False)  # for messages
 
     def __repr__(self) -> str:
         return f"OpenAIChatClient(model={self.model!r}, base_url={self._where!r})"
 
     def complete(self, messages: list[dict], *, max_tokens: int | None = None,
-                 cacheable: Callable[[str], bool] | None = None) -> ChatResponse:
+                 cacheable: Callable[[str], bool] | None = None, schema: AnswerSchema | None = None) -> ChatResponse:
         """Answer ``messages``; from the cache when this exact request was answered before.
         ``cacheable``: whether an answer text may be stored and replayed (e.g. "it parses");
-        an answer it rejects is returned but not stored, so a rerun asks again. Raises
+        an answer it rejects is returned but not stored, so a rerun asks again. ``schema``:
+        the answer's JSON schema, sent as this client's ``response_format`` (and so part of
+        the cache key) unless that is none. Raises
         :class:`LLMError` (:class:`LLMEndpointError` when no later request can succeed
         either) when every try failed or the error is not transient."""
         messages = [{"role": str(m["role"]), "content": str(m["content"])} for m in messages]
         params = {"temperature": self.temperature, "max_tokens": max_tokens or self.max_tokens}
+        constraint = wire_response_format(self.response_format, schema)
+        if constraint is not None:  # only then: unconstrained requests keep their cache keys
+            params["response_format"] = constraint
         key = cache_key(self.endpoint, self.model, messages, params)
         hit = self.cache.get(key) if self.cache is not None else None
         if hit is not None and (cacheable is None or cacheable(hit.text)):
@@ -328,18 +370,32 @@ class OpenAIChatClient:
 
 
 def make_client(config: LLMConfig, *, sleep: Callable[[float], None] = time.sleep, seed: int = 0) -> OpenAIChatClient:
-    """The chat client of an ``openai:MODEL`` backend, with its response cache when
-    ``config.cache_path`` is set."""
-    if config.model is None:
+    """The chat client of an ``openai:MODEL`` or ``local[:PATH]`` backend, with its response
+    cache when ``config.cache_path`` is set. A local backend needs ``config.base_url``, the
+    server started for it (:func:`voronav.reasoning.local_server.serve_for_run`, or
+    ``voronav llm serve``); the model name sent is the model file's name, which is the name
+    that server reports."""
+    local = is_local_model(config.backend)
+    if config.model is None and not local:
         raise InputError(
             f"LLM backend {config.backend!r} is not a chat model"
             + (" (it is the offline embedding scorer)" if config.backend == OFFLINE_BACKEND else "")
-            + "; expected 'openai:MODEL'"
+            + "; expected 'openai:MODEL' or 'local[:MODEL.gguf]'"
         )
+    model, cache_endpoint = config.model, None
+    if local:
+        from voronav.reasoning.local_server import resolve_model
+
+        if config.base_url is None:
+            raise InputError(f"LLM backend {config.backend!r}: reasoning.base_url is not set; voronav eval starts the "
+                             "server itself, elsewhere start one with `voronav llm serve` and pass its URL")
+        local_model = resolve_model(config.backend)
+        model, cache_endpoint = local_model.name, local_model.cache_id
     cache = ResponseCache(config.cache_path) if config.cache_path else None
     return OpenAIChatClient(
-        config.model, config.base_url, timeout_s=config.timeout_s, connect_timeout_s=config.connect_timeout_s,
+        model, config.base_url, timeout_s=config.timeout_s, connect_timeout_s=config.connect_timeout_s,
         max_retries=config.max_retries, temperature=config.temperature, max_tokens=config.max_tokens, cache=cache,
         api_key_env=config.api_key_env, backoff_s=config.backoff_s, backoff_max_s=config.backoff_max_s,
         give_up_after_s=config.give_up_after_s, seed=seed, sleep=sleep,
+        response_format=config.wire_response_format, cache_endpoint=cache_endpoint, loopback=local,
     )

@@ -6,7 +6,9 @@ describes the look-around view facing each neighbor (the farsight description); 
 request gives, per neighbor, the probability that the target lies that way. Answers that
 cannot be read are asked for once more; what still cannot be read falls back (raw object
 lists for descriptions, 0.5 for probabilities), and the log says so. A decision with any
-such fallback counts in ``ScoreResult.llm_fallbacks`` (and so in the episode's record). An
+such fallback counts in ``ScoreResult.llm_fallbacks`` (and so in the episode's record). Each
+request carries its answer's JSON schema, which the client may have its server enforce
+(LLMConfig.response_format); the parser reads constrained and free answers alike. An
 endpoint that answers nothing (:class:`LLMEndpointError`) is raised, never fallen back on:
 that would silently turn every decision into a tie.
 """
@@ -21,7 +23,7 @@ import numpy as np
 from voronav.errors import FatalError
 from voronav.planning.scoring import NeighborContext, ScoreResult
 from voronav.reasoning import prompts
-from voronav.reasoning.llm_client import ChatClient, ChatResponse, LLMError
+from voronav.reasoning.llm_client import AnswerSchema, ChatClient, ChatResponse, LLMError
 from voronav.reasoning.parsing import ParseResult, parse_descriptions, parse_probabilities
 
 if TYPE_CHECKING:
@@ -99,8 +101,8 @@ class LLMScorer:
             log["skipped"] = "nothing is known about any area; no decision request"
         else:
             messages = prompts.decision_messages(target, ids, path_texts, farsight_texts)
-            probabilities = self._ask("decision", messages, ids, parse_probabilities,
-                                      prompts.probabilities_format(ids), tally, log)
+            probabilities = self._ask("decision", messages, ids, parse_probabilities, prompts.probabilities_format(ids),
+                                      ("probabilities", prompts.probabilities_schema(ids)), tally, log)
         filled = [a for a in ids if a not in probabilities]
         scores = np.array([probabilities.get(a, self.fallback_score) for a in ids], dtype=float)
         fell_back = bool(known and filled) or bool(log.get("path", {}).get("raw_object_lists"))
@@ -126,8 +128,8 @@ class LLMScorer:
         if seen:
             seen_ids = [a for a, _ in seen]
             messages = prompts.path_description_messages(seen_ids, [nb for _, nb in seen])
-            descriptions = self._ask("path", messages, seen_ids, parse_descriptions,
-                                     prompts.descriptions_format(seen_ids), tally, log)
+            descriptions = self._ask("path", messages, seen_ids, parse_descriptions, prompts.descriptions_format(seen_ids),
+                                     ("descriptions", prompts.descriptions_schema(seen_ids)), tally, log)
             raw = [a for a in seen_ids if a not in descriptions]
             for a, nb in seen:
                 # Without a summary the model still gets the object list itself.
@@ -143,8 +145,9 @@ class LLMScorer:
         return texts
 
     def _ask(self, name: str, messages: list[dict], ids: list[str], parse: Callable[[str, list[str]], ParseResult],
-             answer_format: str, tally: _Tally, log: dict) -> dict:
-        """Send ``messages``, read the answer with ``parse``; on a problem ask once more.
+             answer_format: str, schema: AnswerSchema, tally: _Tally, log: dict) -> dict:
+        """Send ``messages`` (with the answer's ``schema``), read the answer with ``parse``; on
+        a problem ask once more.
         Returns the values read (possibly for only some areas); records the exchange in
         ``log[name]``. Only answers that parse completely are cached. A request refused for
         its content leaves the values empty; an endpoint failure is raised."""
@@ -157,7 +160,7 @@ class LLMScorer:
 
         try:
             for attempt in range(2):
-                response = self.client.complete(messages, max_tokens=self.max_tokens, cacheable=complete)
+                response = self.client.complete(messages, max_tokens=self.max_tokens, cacheable=complete, schema=schema)
                 tally.add(response)
                 parsed = parse(response.text, ids)
                 entry["answers"].append(response.text)

@@ -108,6 +108,30 @@ def probabilities_format(ids: list[str]) -> str:
     return f'{{"probabilities": {{{entries}}}}}'
 
 
+# Longest description the schema lets a constrained model write (characters): one or two
+# sentences, and a bound on the time a small model can spend rambling.
+DESCRIPTION_MAX_CHARS = 300
+
+
+def descriptions_schema(ids: list[str]) -> dict:
+    """JSON schema of the path-description answer (:func:`descriptions_format`): every area id
+    a string, no other key; for servers that constrain answers to a schema."""
+    areas = {a: {"type": "string", "minLength": 1, "maxLength": DESCRIPTION_MAX_CHARS} for a in ids}
+    return _answer_schema("descriptions", areas)
+
+
+def probabilities_schema(ids: list[str]) -> dict:
+    """JSON schema of the decision answer (:func:`probabilities_format`): every area id a
+    number (the range [0, 1] is checked by the parser: not every server's grammar knows
+    ``minimum``/``maximum``), no other key."""
+    return _answer_schema("probabilities", {a: {"type": "number"} for a in ids})
+
+
+def _answer_schema(field: str, areas: dict) -> dict:
+    inner = {"type": "object", "properties": areas, "required": list(areas), "additionalProperties": False}
+    return {"type": "object", "properties": {field: inner}, "required": [field], "additionalProperties": False}
+
+
 def path_description_messages(ids: list[str], neighbors: list[NeighborContext]) -> list[dict]:
     """Chat messages of request 1 for the areas ``ids`` (one per neighbor, same order)."""
     blocks = [
