@@ -127,20 +127,24 @@ def evaluate_task(agent: str, task: Task, out: str | os.PathLike | None = None, 
     :func:`voronav.eval.runner.evaluate` and :class:`~voronav.eval.runner.EpisodeRunner`
     take them. Raises :class:`voronav.errors.InputError` on bad input and
     :class:`voronav.errors.FatalError` when the run cannot go on (the records so far stay in
-    ``out``, and the same call resumes)."""
+    ``out``, and the same call resumes). A ``local`` scorer's llama.cpp server is started for the
+    run and stopped after it, its log in ``<out>.llm-server.log``."""
     from voronav.errors import InputError
     from voronav.eval.runner import EpisodeRunner, episode_set_digest
     from voronav.eval.runner import evaluate as run_evaluation
+    from voronav.reasoning.local_server import serve_for_run
 
     if limit is not None and limit < 0:
         raise InputError(f"--limit must be >= 0, got {limit}")
     # The run id covers the whole episode set, so growing the limit later resumes the same run.
     episode_set = episode_set_digest(task.episodes)
     out = Path(out if out is not None else default_results_path(agent))
-    runner = EpisodeRunner(agent, task.settings, seed, on_episode=on_episode,
-                           benchmark=task.benchmark.id if task.benchmark else "", episode_set=episode_set)
-    return run_evaluation(runner, task.houses, task.episodes[:limit], out, workers=workers, ray_address=ray_address,
-                          retry_errors=retry_errors, progress=progress, wait=wait)
+    # --llm local[:PATH]: a llama.cpp server for the run (else nothing), its log beside the results.
+    with serve_for_run(task.settings, f"{out}.llm-server.log") as settings:
+        runner = EpisodeRunner(agent, settings, seed, on_episode=on_episode,
+                               benchmark=task.benchmark.id if task.benchmark else "", episode_set=episode_set)
+        return run_evaluation(runner, task.houses, task.episodes[:limit], out, workers=workers,
+                              ray_address=ray_address, retry_errors=retry_errors, progress=progress, wait=wait)
 
 
 def default_results_path(agent: str) -> Path:

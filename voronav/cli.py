@@ -382,9 +382,50 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_compare)
 
+    llm = sub.add_parser("llm", help="the language model of the local scorer backend")
+    p = with_config(llm.add_subparsers(dest="llm_command", required=True).add_parser(
+        "serve", help="serve a local GGUF model (llama.cpp's OpenAI-compatible server) on 127.0.0.1 until Ctrl-C"))
+    p.add_argument("--model", default=None, metavar="PATH",
+                   help="GGUF model file (default: Gemma 3 270M of the local-llm extra, the --llm local model)")
+    p.add_argument("--port", type=_non_negative, default=0, help="TCP port (default: a free one)")
+    p.add_argument("--log", default="~/.cache/voronav/llm-server.log", metavar="PATH",
+                   help="the server's output (appended)")
+    p.set_defaults(func=_cmd_llm_serve)
+
     p = with_config(sub.add_parser("config", help="print the effective settings as YAML"))
     p.set_defaults(func=_cmd_config)
     return parser
+
+
+def _cmd_llm_serve(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from voronav.errors import FatalError
+    from voronav.reasoning.local_server import LocalServer
+    from voronav.settings import load_settings
+
+    reasoning = load_settings(args.config, args.set).reasoning
+    reasoning = dataclasses.replace(reasoning, backend="local" + (f":{args.model}" if args.model else ""))
+    server = LocalServer.for_config(reasoning, Path(args.log).expanduser(), port=args.port)
+    try:
+        server.start()
+    except KeyboardInterrupt:
+        server.stop()
+        return EXIT_INTERRUPTED
+    except FatalError as exc:
+        print(f"voronav llm: error: {exc}", file=sys.stderr)
+        return EXIT_STOPPED
+    print(f"serving {server.model.path} as model {server.model.name!r} at {server.base_url} (log: {server.log_path}); "
+          f"Ctrl-C stops it", flush=True)
+    print(f"  voronav eval --llm {reasoning.backend} --llm-base-url {server.base_url} ...", flush=True)
+    try:
+        code = server.process.wait()
+    except KeyboardInterrupt:
+        server.stop()
+        return EXIT_OK
+    server.stop()
+    print(f"voronav llm: error: the server exited with status {code}: {server.log_tail()}", file=sys.stderr)
+    return EXIT_STOPPED
 
 
 def _cmd_config(args: argparse.Namespace) -> int:

@@ -12,6 +12,7 @@ over a package's name that is the same.
 from __future__ import annotations
 
 import importlib
+import inspect
 import re
 from collections.abc import Callable
 from importlib.metadata import EntryPoint, entry_points
@@ -56,4 +57,11 @@ def load_factory(spec: str, group: str, what: str) -> Callable:
     if not callable(factory):
         raise InputError(f"{what} {spec!r}: {module}.{attr} is a {type(factory).__name__}, not a factory "
                          f"(a callable settings -> {what}){where}")
+    try:
+        inspect.signature(factory).bind(None)  # one argument, the settings
+    except TypeError:
+        raise InputError(f"{what} {spec!r}: {module}.{attr}{inspect.signature(factory)} cannot be called with one "
+                         f"argument; expected a factory settings -> {what}{where}") from None
+    except ValueError:  # no signature to read (some builtins): the call will tell
+        pass
     return factory

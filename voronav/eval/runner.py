@@ -61,8 +61,8 @@ from voronav.eval.sighting import (  # noqa: F401 (public here too)
 )
 from voronav.planning.agent_api import Agent, AgentStats
 from voronav.planning.agents import scorer_backend
-from voronav.reasoning.config import scorer_kind
-from voronav.registry import AGENT_GROUP, load_factory, registered
+from voronav.reasoning.config import is_custom, scorer_kind
+from voronav.registry import AGENT_GROUP, SCORER_GROUP, load_factory, registered
 from voronav.sim.env import ObjectNavEnv, frames_at
 from voronav.sim.episodes import Episode, load_episodes, sample_episodes
 from voronav.sim.goals import GoalDistanceCache, GoalOracle
@@ -239,7 +239,9 @@ class EpisodeRunner:
             record["llm_cost_usd"] = self.settings.reasoning.cost_usd(
                 getattr(stats, "llm_prompt_tokens", 0), getattr(stats, "llm_completion_tokens", 0))
             record["benchmark"] = self.benchmark
-            backend = scorer_backend(self.agent, self.settings)
+            # Built-in agents with a scorer, and agents from outside that say they use one.
+            backend = scorer_backend(self.agent, self.settings) or (
+                self.settings.reasoning.backend if getattr(agent, "uses_scorer", False) else "")
             record.update(scorer=backend, scorer_kind=scorer_kind(backend) if backend else "",
                           privileged=bool(getattr(agent, "privileged", False)))
             if self.on_episode is not None:
@@ -348,6 +350,8 @@ def evaluate(
         raise InputError(f"--workers must be >= 1, got {workers}")
     if runner.factory is None:
         load_agent_factory(runner.agent)  # a bad agent name fails here, before any worker starts
+    if is_custom(runner.settings.reasoning.backend):  # likewise a scorer's import path
+        load_factory(runner.settings.reasoning.backend, SCORER_GROUP, "scorer")
     out = Path(out)
     # Opened (and locked) first: it repairs a cut-off last line, and what is done is read under the lock.
     with ResultsWriter(out, wait=wait) as writer:

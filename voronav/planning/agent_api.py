@@ -5,7 +5,10 @@ each episode and ``act`` once per step with the environment's observation, until
 agent returns Stop or the step limit is hit; then it reads ``stats`` for the results file.
 An agent whose ``privileged`` attribute is true (an analysis-only oracle) is also handed
 the episode's goals after each env reset, through ``grant_oracle(GoalOracle)``, and its
-results are marked ``privileged``.
+results are marked ``privileged``. An agent whose ``uses_scorer`` attribute is true (one
+that builds its scorer from ``settings.reasoning``, e.g. with
+:func:`voronav.planning.agents.make_scorer`) has that scorer named in its results
+(``scorer``, ``scorer_kind``), as the built-in semantic agents do.
 """
 
 from __future__ import annotations

@@ -150,7 +150,7 @@ def make_agent(name: str, settings) -> Navigator:
 
     if name not in AGENT_NAMES:
         raise ValueError(f"unknown agent {name!r}; expected one of {', '.join(AGENT_NAMES)}")
-    config, camera, label_names = settings.agent, settings.env.camera, label_vocabulary().names
+    config, label_names = settings.agent, label_vocabulary().names
     if name == "shortest-path":  # privileged: follows the true geodesic (checks a tier's episodes)
         from voronav.planning.shortest_path import ShortestPathAgent, ShortestPathConfig
 
@@ -171,6 +171,17 @@ def make_agent(name: str, settings) -> Navigator:
         use_path, use_farsight = _SEMANTIC_AGENTS[name]
         selector = VoronoiSelector(config.selector, config.rvg,
                                    make_scorer(settings.reasoning, label_names, config.map.categories, use_path, use_farsight, settings))
+    return make_navigator(name, selector, settings)
+
+
+def make_navigator(name: str, selector, settings) -> Navigator:
+    """An agent named ``name`` made of the framework's navigation loop (semantic map, detector,
+    local policy, look-arounds, target approach, recovery; :class:`Navigator`) and ``selector``,
+    any :class:`voronav.planning.navigator.GoalSelector` (what an agent of one's own usually
+    changes: examples/minimal_agent.py), all set up from ``settings`` (``agent.*`` sections)."""
+    from voronav.sim.env import label_vocabulary
+
+    config, camera, label_names = settings.agent, settings.env.camera, label_vocabulary().names
     floors = config.floors if config.floors.mode == "always" or (config.floors.mode == "auto" and name in FLOOR_AWARE_AGENTS) \
         else None
     map_config = config.map
