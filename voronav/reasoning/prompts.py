@@ -108,23 +108,24 @@ def probabilities_format(ids: list[str]) -> str:
     return f'{{"probabilities": {{{entries}}}}}'
 
 
-# Longest description the schema lets a constrained model write (characters): one or two
-# sentences, and a bound on the time a small model can spend rambling.
-DESCRIPTION_MAX_CHARS = 300
+# The probabilities a constrained answer may give: tenths. llama.cpp's schema grammar knows no
+# minimum/maximum, and a free number is often out of [0, 1] from a small model (Gemma 3 270M
+# writes 2.0); an enum keeps every answer in range, on OpenAI's structured outputs too.
+PROBABILITY_STEPS = tuple(round(i / 10, 1) for i in range(11))
 
 
 def descriptions_schema(ids: list[str]) -> dict:
     """JSON schema of the path-description answer (:func:`descriptions_format`): every area id
-    a string, no other key; for servers that constrain answers to a schema."""
-    areas = {a: {"type": "string", "minLength": 1, "maxLength": DESCRIPTION_MAX_CHARS} for a in ids}
-    return _answer_schema("descriptions", areas)
+    a non-empty string, no other key; for servers that constrain answers to a schema. No
+    maxLength: llama.cpp's grammar nests one rule per character and fails past 256 (the
+    request's max_tokens bounds the answer instead)."""
+    return _answer_schema("descriptions", {a: {"type": "string", "minLength": 1} for a in ids})
 
 
 def probabilities_schema(ids: list[str]) -> dict:
-    """JSON schema of the decision answer (:func:`probabilities_format`): every area id a
-    number (the range [0, 1] is checked by the parser: not every server's grammar knows
-    ``minimum``/``maximum``), no other key."""
-    return _answer_schema("probabilities", {a: {"type": "number"} for a in ids})
+    """JSON schema of the decision answer (:func:`probabilities_format`): every area id one
+    of :data:`PROBABILITY_STEPS`, no other key."""
+    return _answer_schema("probabilities", {a: {"type": "number", "enum": list(PROBABILITY_STEPS)} for a in ids})
 
 
 def _answer_schema(field: str, areas: dict) -> dict:
