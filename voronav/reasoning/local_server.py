@@ -155,6 +155,7 @@ class LocalServer:
         self.startup_timeout_s = startup_timeout_s
         self.process: subprocess.Popen | None = None
         self._log: IO[bytes] | None = None
+        self._log_start = 0  # where this start's output begins in the (appended) log
 
     @classmethod
     def for_config(cls, reasoning: LLMConfig, log_path: str | os.PathLike, port: int = 0) -> LocalServer:
@@ -188,6 +189,7 @@ class LocalServer:
         self._log = open(self.log_path, "ab")
         self._log.write(f"\n# {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(self.command())}\n".encode())
         self._log.flush()
+        self._log_start = self._log.tell()
         self.process = subprocess.Popen(self.command(), stdin=subprocess.DEVNULL, stdout=self._log,
                                         stderr=subprocess.STDOUT)
         deadline = time.monotonic() + self.startup_timeout_s
@@ -231,11 +233,15 @@ class LocalServer:
             self._log = None
 
     def log_tail(self) -> str:
-        """The last lines of the server's log, on one line, with where the log is."""
+        """The last lines the server logged since it was started, on one line, with where the
+        log is."""
         try:
-            lines = [line.strip() for line in self.log_path.read_text(errors="replace").splitlines() if line.strip()]
+            with open(self.log_path, "rb") as f:
+                f.seek(self._log_start)
+                text = f.read().decode(errors="replace")
         except OSError:
-            lines = []
+            text = ""
+        lines = [line.strip() for line in text.splitlines() if line.strip()]
         tail = " | ".join(lines[-_LOG_TAIL_LINES:]) or "nothing logged"
         return f"{tail} (log: {self.log_path})"
 
