@@ -75,6 +75,10 @@ def _coerce(value: Any, annotation: Any, where: str) -> Any:
         item = args[0] if args else Any
         items = [_coerce(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
         return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise ConfigError(f"{where}: expected a mapping with text keys, got {value!r}")
+        return dict(value)
     if dataclasses.is_dataclass(annotation):
         if isinstance(value, annotation):
             return value
@@ -162,12 +166,23 @@ def apply_overrides(cfg: T, overrides: list[str]) -> T:
             raise ConfigError(f"override {item!r}: expected NAME=VALUE, e.g. env.camera.width=160")
         name, raw = item.split("=", 1)
         keys = name.strip().split(".")
-        node = data
+        node, cls = data, type(cfg)  # cls: the dataclass node stands for; None below a free mapping
         for key in keys[:-1]:
+            if cls is None and key not in node:  # a mapping's new key: a new nested mapping
+                node[key] = {}
             if not isinstance(node.get(key), dict):
                 raise ConfigError(f"override {item!r}: {key!r} is not a config section")
-            node = node[key]
-        if keys[-1] not in node:
+            node, cls = node[key], _section_type(cls, key)
+        if cls is not None and keys[-1] not in node:
             raise ConfigError(f"override {item!r}: unknown field {keys[-1]!r}; expected one of {sorted(node)}")
         node[keys[-1]] = yaml.safe_load(raw)
     return from_dict(type(cfg), data)
+
+
+def _section_type(cls: type | None, key: str) -> type | None:
+    """The dataclass of field ``key`` of dataclass ``cls``; None for a mapping field (a
+    ``dict``, whose keys are free) or below one."""
+    if cls is None:
+        return None
+    annotation = typing.get_type_hints(cls)[key]
+    return annotation if dataclasses.is_dataclass(annotation) else None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 from dataclasses import dataclass, field
 
 from voronav.config import apply_overrides, load_yaml
@@ -58,6 +59,9 @@ class Settings:
     agent: AgentConfig = field(default_factory=AgentConfig)  # map, RVG, local policy, goal selection
     reasoning: LLMConfig = field(default_factory=LLMConfig)  # semantic scorer: minilm or openai:MODEL
     eval: EvalConfig = field(default_factory=EvalConfig)  # metric constants, failure-taxonomy thresholds
+    # Settings of agents and scorers from outside the project, free-form (docs/agents.md):
+    # `--set extensions.my_agent.radius_m=1.5`. They are part of the run id like every other.
+    extensions: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for key, allowed, what in _RANGES:

@@ -69,6 +69,8 @@ def run_identity(agent: str, settings: Settings, seed: int, benchmark: str = "",
         if settings.reasoning.wire_response_format == "none":  # unconstrained, as before the setting existed
             reasoning.pop("response_format", None)
     fields["eval"].pop("stall_timeout_s", None)  # how long a run waits changes no result
+    if not fields["extensions"]:  # no outside agent's settings: runs from before the section keep their ids
+        fields.pop("extensions")
     payload = {"agent": agent, "seed": int(seed), "settings": fields}
     if benchmark:  # only then, so runs outside any benchmark keep their ids
         payload["benchmark"] = benchmark
