@@ -125,3 +125,29 @@ def test_the_examples_run(plugin, tmp_path):
     assert "find a" in done.stdout and "after 5 steps" in done.stdout and frame.stat().st_size > 0
     lines = len((EXAMPLES / "minimal_agent.py").read_text().splitlines())
     assert lines < 60, f"examples/minimal_agent.py has {lines} lines; the README promises under 60"
+
+
+def test_extensions_reach_the_factory_and_the_run_id(plugin, tmp_path):
+    from voronav.eval.identity import identity_digest, run_identity
+    from voronav.settings import load_settings
+
+    plain = load_settings()
+    tuned = load_settings(None, ["extensions.mine.gain=2.5", "extensions.mine.name=fast"])
+    assert tuned.extensions == {"mine": {"gain": 2.5, "name": "fast"}}
+    assert "extensions" not in run_identity("a", plain, 0)["settings"]  # ids of runs from before the section stay
+    assert identity_digest(run_identity("a", plain, 0)) != identity_digest(run_identity("a", tuned, 0))
+    with pytest.raises(Exception, match="extensions: expected a mapping"):
+        load_settings(None, ["extensions=3"])
+    (tmp_path / "tunedpkg.py").write_text(
+        "from voronav.planning.agents import make_agent\n"
+        "SEEN = []\n"
+        "def agent(settings):\n"
+        "    SEEN.append(settings.extensions['mine']['gain'])\n"
+        "    return make_agent('random', settings)\n")
+    first = voronav.evaluate("tunedpkg:agent", houses="generated:1:0", per_house=1, settings=tuned, overrides=SMALL,
+                             out=tmp_path / "t.jsonl", progress=False)
+    again = voronav.evaluate("tunedpkg:agent", houses="generated:1:0", per_house=1, settings=tuned, overrides=SMALL,
+                             out=tmp_path / "t.jsonl", progress=False)
+    import tunedpkg
+
+    assert tunedpkg.SEEN == [2.5] and first.completed == 1 and again.skipped == 1 and again.completed == 0
