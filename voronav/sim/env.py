@@ -61,6 +61,9 @@ from voronav.sim.walkable import try_move_on
 STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, LOOK_UP, LOOK_DOWN = Action
 ACTION_NAMES = tuple(a.name.lower() for a in Action)
 EVERY_PIXEL = PixelGrid()
+# Frames per second a rendered episode plays at (Gymnasium's render_fps; the MP4 videos of
+# voronav.viz.episode_plot): 8 steps a second shows each 0.25 m move and 30 degree turn.
+RENDER_FPS = 8
 
 
 @dataclass(frozen=True)
@@ -240,7 +243,7 @@ class ObjectNavEnv(gymnasium.Env):
     frame, the only ones cast each step (see the module doc); None casts every pixel.
     """
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(
         self,

@@ -39,7 +39,7 @@ class ObjectNavTaskEnv(gymnasium.Env):
     "rgb_array": ``render()`` returns the view's (H, W, 3) uint8 frame.
     """
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata = ObjectNavEnv.metadata
 
     def __init__(self, houses: Sequence[House], episodes: Sequence[Episode], config: EnvConfig | None = None,
                  episode_config: EpisodeConfig | None = None, *, shuffle: bool = True, keep_houses: int = 2,

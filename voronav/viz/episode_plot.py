@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 from voronav.graph.config import RVGConfig
 from voronav.graph.rvg import extract_rvg
 from voronav.mapping.config import SCENE_CATEGORIES, STAIR_CATEGORIES
+from voronav.sim.env import RENDER_FPS
 from voronav.sim.scene import category_colour
 from voronav.viz.house_plot import draw_house
 from voronav.viz.rvg_plot import plot_rvg
@@ -133,7 +134,7 @@ def save_episode_picture(path: str | Path, env, agent, result: dict, rvg_config:
     return path
 
 
-def save_episode_video(path: str | Path, frames: list[np.ndarray], fps: int = 8) -> Path:
+def save_episode_video(path: str | Path, frames: list[np.ndarray], fps: int = RENDER_FPS) -> Path:
     """Write the RGB frames of an episode as an MP4 (needs the ``video`` extra: imageio-ffmpeg)."""
     import imageio.v2 as imageio
 
