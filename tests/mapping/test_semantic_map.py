@@ -345,3 +345,22 @@ def test_counts_saturate_at_the_uint16_maximum():
     low = np.array([1, 2], dtype=np.uint16)
     _saturating_add(low, np.array([4, 0]))
     assert low.tolist() == [5, 2] and low.dtype == np.uint16
+
+
+def test_a_floor_map_keeps_its_floor_free_seen_from_a_step_below():
+    """A floor-aware agent's floor map measures heights from the floor's elevation: from the
+    stairs 0.15 m below it the floor is still floor; a map measuring from the feet (the
+    paper's single map, a climb's) takes it for a step up, an obstacle."""
+    below = 0.15
+    low_cam = CameraConfig(width=CAM.width, height=CAM.height, height_m=CAM.height_m - below)
+    pose = Pose(0.2, 0.1, 0.3, 0.0, -below)  # world y: the step's surface, the floor at 0
+    depth, labels = render_box_room(ROOM, low_cam, pose)
+    floor_map = SemanticMap.create(CFG, CAM, 0.0, 0.0, floor_y=0.0)
+    feet_map = SemanticMap.create(CFG, CAM, 0.0, 0.0)
+    for m in (floor_map, feet_map):
+        m.update(depth, pose, labels)
+    free = floor_map.explored & ~floor_map.obstacle_mask()
+    assert free.sum() > 1000  # the floor ahead, as from the floor itself
+    inside = ~floor_map.walls & ndimage.binary_erosion(floor_map.explored, iterations=12)
+    assert not (floor_map.obstacle_mask() & inside).any()
+    assert (feet_map.obstacle_mask() & inside).sum() > 0.5 * inside.sum()

@@ -117,6 +117,10 @@ class SemanticMap:
     # (M, M) float32 highest point (world y, metres: the pose's y plus the height above it) of a
     # walkable category seen in each cell, -inf where none: the stairs' surface.
     walkable_height: np.ndarray | None = None
+    # The elevation (world y, metres) that heights are measured from: a floor's, so that the
+    # floor stays floor and its furniture obstacles when seen from a step below or above it (a
+    # floor-aware agent stepping off the stairs); None: from the agent's feet in each frame.
+    floor_y: float | None = None
     # Whether the walkable cells are free (True) or block like obstacles (False): floor-aware
     # agents open them while they climb only.
     _open_walkable: bool = field(default=False, repr=False)
@@ -132,8 +136,10 @@ class SemanticMap:
         return np.array([self.config.categories.index(c) for c in self.config.walkable], dtype=np.int64)
 
     @classmethod
-    def create(cls, config: MapConfig, camera: CameraConfig, origin_x: float, origin_z: float) -> "SemanticMap":
-        """Empty map of ``config.size_m`` centred on world (origin_x, origin_z), metres."""
+    def create(cls, config: MapConfig, camera: CameraConfig, origin_x: float, origin_z: float,
+               floor_y: float | None = None) -> "SemanticMap":
+        """Empty map of ``config.size_m`` centred on world (origin_x, origin_z), metres, whose
+        heights count from elevation ``floor_y`` (None: from the agent's feet)."""
         if camera.width % config.downscale or camera.height % config.downscale:
             raise ValueError(
                 f"MapConfig.downscale {config.downscale} must divide the camera frame {camera.width}x{camera.height}"
@@ -153,6 +159,7 @@ class SemanticMap:
             collisions=np.zeros((m, m), bool),
             visited=np.zeros((m, m), bool),
             trail=np.zeros((m, m), bool),
+            floor_y=floor_y,
         )
 
     # ------------------------------------------------------------------ update
@@ -191,20 +198,22 @@ class SemanticMap:
 
         view = self._view(pose.tilt)
         d = depth[k // 2 :: k, k // 2 :: k].astype(np.float32).ravel()
+        base_y = pose.y if self.floor_y is None else self.floor_y  # where heights count from
+        camera_m = cam.height_m + pose.y - base_y  # the camera's height above that
         with np.errstate(invalid="ignore"):
             valid = (d >= cam.min_depth_m) & (d <= cam.max_depth_m)  # NaN fails both
-            height = cam.height_m + d * view.up
+            height = camera_m + d * view.up
         drop = np.zeros(d.shape, bool)
         if cfg.drop_m is not None:
             drop = valid & (height < -cfg.drop_m)
             if drop.any():  # seen over a drop's edge: the ray's crossing of the floor's plane instead
                 d, height = d.copy(), height.copy()
-                d[drop] *= cam.height_m / (cam.height_m - height[drop])
+                d[drop] *= camera_m / (camera_m - height[drop])
                 height[drop] = -cfg.drop_slope * d[drop] * view.horizontal[drop]
                 lab = np.full(d.shape, -1, np.int64) if lab is None else lab.astype(np.int64)
                 lab[drop] = cfg.categories.index(cfg.drop_category)
         # Floor points lie below obstacle_min_m, obstacle points from there to the band's top.
-        top = max(cfg.obstacle_min_m, cam.height_m + cfg.obstacle_above_camera_m)
+        top = max(cfg.obstacle_min_m, camera_m + cfg.obstacle_above_camera_m)
         hits = np.flatnonzero(valid & (height < top))
         hit_depth, hit_height = d[hits], height[hits]
         hit_floor = hit_height < cfg.obstacle_min_m
@@ -220,7 +229,7 @@ class SemanticMap:
             px = np.flatnonzero(valid & (lab >= 0))
             self._add_categories(*self._cells(view, pose, px, d[px]), lab[px])
             if cfg.walkable:
-                self._add_walkable_heights(view, pose, px[np.isin(lab[px], self._walkable)], d, height + pose.y)
+                self._add_walkable_heights(view, pose, px[np.isin(lab[px], self._walkable)], d, height + base_y)
         self._carve(view, pose, hits, hit_depth, hit_floor, valid, hit_drop)
         self._paint_agent(pose.x, pose.z)
 

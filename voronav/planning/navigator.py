@@ -274,10 +274,13 @@ class Navigator:
         g = self.memory.map.grid
         return (pose.z - g.z0) / g.cell_m, (pose.x - g.x0) / g.cell_m
 
-    def _new_map(self, pose: Pose, config: MapConfig | None = None) -> None:
-        """A fresh map centred on the agent, with its masks (an episode's start, a new floor, a climb)."""
+    def _new_map(self, pose: Pose, config: MapConfig | None = None, climb: bool = False) -> None:
+        """A fresh map centred on the agent, with its masks (an episode's start, a new floor, a
+        ``climb``). A floor-aware agent's floor maps measure heights from the floor's elevation,
+        a climb's from the agent's feet; the paper's agents keep one map that does the latter."""
         m = self.memory
-        m.map = SemanticMap.create(config or self.map_config, self.camera, pose.x, pose.z)
+        floor_y = pose.y if self.floors is not None and not climb else None
+        m.map = SemanticMap.create(config or self.map_config, self.camera, pose.x, pose.z, floor_y)
         shape = m.map.grid.shape
         m.failed = np.zeros(shape, bool)
         m.ignored_target = np.zeros(shape, bool)
@@ -350,7 +353,7 @@ class Navigator:
         m.transit = fl.Transit(m.floor, self._floor_state(), (pose.x, pose.z), approach, heading, stairs.stairs.mask,
                                stairs.stairs.direction == fl.DOWN)
         # on the stairs the floors above and below are no drops: the climb maps without them
-        self._new_map(pose, dataclasses.replace(self.map_config, drop_m=None))
+        self._new_map(pose, dataclasses.replace(self.map_config, drop_m=None), climb=True)
         m.map.open_walkable(True)
         m.look_around_left = 0
 
