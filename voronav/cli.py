@@ -399,6 +399,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _cmd_llm_serve(args: argparse.Namespace) -> int:
     import dataclasses
+    import signal
 
     from voronav.errors import FatalError
     from voronav.reasoning.local_server import LocalServer
@@ -418,6 +419,11 @@ def _cmd_llm_serve(args: argparse.Namespace) -> int:
     print(f"serving {server.model.path} as model {server.model.name!r} at {server.base_url} (log: {server.log_path}); "
           f"Ctrl-C stops it", flush=True)
     print(f"  voronav eval --llm {reasoning.backend} --llm-base-url {server.base_url} ...", flush=True)
+
+    def terminated(signum, frame):  # a SIGTERM (a service manager, kill) stops it like Ctrl-C
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminated)
     try:
         code = server.process.wait()
     except KeyboardInterrupt:

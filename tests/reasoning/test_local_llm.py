@@ -107,6 +107,7 @@ def test_llm_serve_prints_its_url_and_answers_constrained_json(model, tmp_path):
         assert parse_probabilities(answer.text, ids).ok, answer.text
         assert answer.model == "gemma-3-270m-q4_k_m.gguf" and answer.completion_tokens > 0
     finally:
-        serve.send_signal(signal.SIGINT)
+        # SIGTERM: a SIGINT would be ignored where the suite runs in a background job.
+        serve.send_signal(signal.SIGTERM)
         serve.wait(timeout=30)
     assert serve.returncode == cli.EXIT_OK

@@ -132,6 +132,18 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _die_with_parent() -> None:
+    """In the server's process before it runs (Linux): have the kernel send it SIGTERM when the
+    thread that started it ends, so a run killed outright (SIGKILL, or SIGTERM without our
+    cleanup) leaves no model server behind holding its memory and port."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 # Readiness probes go to the loopback server directly, never through a proxy of the environment.
 _OPENER = urllib.request.build_opener(urllib.request.ProxyHandler({}))
 
@@ -191,7 +203,7 @@ class LocalServer:
         self._log.flush()
         self._log_start = self._log.tell()
         self.process = subprocess.Popen(self.command(), stdin=subprocess.DEVNULL, stdout=self._log,
-                                        stderr=subprocess.STDOUT)
+                                        stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
         deadline = time.monotonic() + self.startup_timeout_s
         while not self.ready():
             if self.process.poll() is not None:
