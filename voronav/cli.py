@@ -328,7 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episode-seed", type=int, default=None,
                    help="seed of the episode sampling without --episodes (default 0)")
     p.add_argument("--agent", default=None,
-                   help="agent name (default voronav), or MODULE:ATTR of a factory settings -> Agent")
+                   help="agent name (default voronav), a voronav.agents entry point, or MODULE:ATTR of a factory "
+                        "settings -> Agent (docs/agents.md)")
     p.add_argument("--limit", type=_non_negative, default=None, help="run only the first N episodes")
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (default 1), or Ray actors with --ray (default: one per cluster CPU)")
@@ -341,8 +342,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="RESULTS.jsonl to append to (default: results/<agent>.jsonl)")
     p.add_argument("--llm", default=None, metavar="BACKEND",
                    help="semantic scorer: minilm (offline, zero-shot, default), openai:MODEL (key from "
-                        "OPENAI_API_KEY), none (semantics off), prior (co-occurrence prior fitted on houses: "
-                        "trained), oracle (true goal distances: privileged, analysis only)")
+                        "OPENAI_API_KEY), local[:PATH] (a GGUF model on this machine, the local-llm extra), none "
+                        "(semantics off), prior (co-occurrence prior fitted on houses: trained), oracle (true goal "
+                        "distances: privileged, analysis only), or MODULE:ATTR / a voronav.scorers entry point "
+                        "(a factory settings -> SemanticScorer of your own)")
     p.add_argument("--llm-base-url", default=None, metavar="URL", help="OpenAI-compatible endpoint (vLLM, Ollama, ...)")
     p.add_argument("--llm-cache", default=None, metavar="PATH", help="SQLite response cache file")
     p.add_argument("--save-viz", default=None, metavar="DIR",
