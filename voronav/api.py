@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+from contextlib import nullcontext
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -139,8 +140,13 @@ def evaluate_task(agent: str, task: Task, out: str | os.PathLike | None = None, 
     # The run id covers the whole episode set, so growing the limit later resumes the same run.
     episode_set = episode_set_digest(task.episodes)
     out = Path(out if out is not None else default_results_path(agent))
-    # --llm local[:PATH]: a llama.cpp server for the run (else nothing), its log beside the results.
-    with serve_for_run(task.settings, f"{out}.llm-server.log") as settings:
+    # --llm local[:PATH]: a llama.cpp server for the run, its log beside the results; none for a
+    # built-in agent without a scorer (an outside agent may build one: it gets the server).
+    from voronav.planning.agents import AGENT_NAMES, scorer_backend
+
+    needs_scorer = agent not in AGENT_NAMES or bool(scorer_backend(agent, task.settings))
+    serving = serve_for_run(task.settings, f"{out}.llm-server.log") if needs_scorer else nullcontext(task.settings)
+    with serving as settings:
         runner = EpisodeRunner(agent, settings, seed, on_episode=on_episode,
                                benchmark=task.benchmark.id if task.benchmark else "", episode_set=episode_set)
         return run_evaluation(runner, task.houses, task.episodes[:limit], out, workers=workers,

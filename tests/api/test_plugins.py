@@ -151,3 +151,15 @@ def test_extensions_reach_the_factory_and_the_run_id(plugin, tmp_path):
     import tunedpkg
 
     assert tunedpkg.SEEN == [2.5] and first.completed == 1 and again.skipped == 1 and again.completed == 0
+
+
+def test_an_agent_without_a_scorer_starts_no_local_model(tmp_path):
+    """--llm local with an agent that asks no scorer: nothing to serve, so a missing model file
+    does not matter; with one that does, it is one clear error before any episode."""
+    missing = f"local:{tmp_path / 'none.gguf'}"
+    summary = voronav.evaluate("frontier", llm=missing, houses="generated:1:0", per_house=1, overrides=SMALL,
+                               out=tmp_path / "f.jsonl", progress=False)
+    assert summary.completed == 1 and not (tmp_path / "f.jsonl.llm-server.log").exists()
+    with pytest.raises(InputError, match="none.gguf"):
+        voronav.evaluate("voronav", llm=missing, houses="generated:1:0", per_house=1, overrides=SMALL,
+                         out=tmp_path / "v.jsonl", progress=False)
