@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import json
 import os
-from contextlib import nullcontext
 from collections.abc import Iterable, Mapping, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Union
@@ -133,6 +133,7 @@ def evaluate_task(agent: str, task: Task, out: str | os.PathLike | None = None, 
     from voronav.errors import InputError
     from voronav.eval.runner import EpisodeRunner, episode_set_digest
     from voronav.eval.runner import evaluate as run_evaluation
+    from voronav.planning.agents import AGENT_NAMES, scorer_backend
     from voronav.reasoning.local_server import serve_for_run
 
     if limit is not None and limit < 0:
@@ -142,8 +143,6 @@ def evaluate_task(agent: str, task: Task, out: str | os.PathLike | None = None, 
     out = Path(out if out is not None else default_results_path(agent))
     # --llm local[:PATH]: a llama.cpp server for the run, its log beside the results; none for a
     # built-in agent without a scorer (an outside agent may build one: it gets the server).
-    from voronav.planning.agents import AGENT_NAMES, scorer_backend
-
     needs_scorer = agent not in AGENT_NAMES or bool(scorer_backend(agent, task.settings))
     serving = serve_for_run(task.settings, f"{out}.llm-server.log") if needs_scorer else nullcontext(task.settings)
     with serving as settings:

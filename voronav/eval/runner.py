@@ -62,7 +62,7 @@ from voronav.eval.sighting import (  # noqa: F401 (public here too)
 from voronav.planning.agent_api import Agent, AgentStats
 from voronav.planning.agents import scorer_backend
 from voronav.reasoning.config import is_custom, scorer_kind
-from voronav.registry import AGENT_GROUP, SCORER_GROUP, load_factory, registered
+from voronav.registry import AGENT_GROUP, SCORER_GROUP, is_import_path, load_factory, registered
 from voronav.sim.env import ObjectNavEnv, frames_at
 from voronav.sim.episodes import Episode, load_episodes, sample_episodes
 from voronav.sim.goals import GoalDistanceCache, GoalOracle
@@ -96,14 +96,11 @@ def load_agent_factory(name: str) -> AgentFactory:
 
     if name in AGENT_NAMES:
         return functools.partial(make_agent, name)
-    try:
-        return load_factory(name, AGENT_GROUP, "agent")
-    except InputError as exc:
-        if ":" in name or name in registered(AGENT_GROUP):
-            raise
+    installed = registered(AGENT_GROUP)
+    if name not in installed and not is_import_path(name):
         raise InputError(f"unknown agent {name!r}; expected one of {list(AGENT_NAMES)}, a name registered in the "
-                         f"{AGENT_GROUP} entry points ({', '.join(sorted(registered(AGENT_GROUP))) or 'none installed'}) "
-                         "or MODULE:ATTR") from None
+                         f"{AGENT_GROUP} entry points ({', '.join(sorted(installed)) or 'none installed'}) or MODULE:ATTR")
+    return load_factory(name, AGENT_GROUP, "agent")
 
 
 def agent_pixels(settings: Settings) -> tuple[PixelGrid, ...] | None:

@@ -51,6 +51,7 @@ class ObjectNavTaskEnv(gymnasium.Env):
         if keep_houses < 1:
             raise ValueError(f"ObjectNavTaskEnv: keep_houses should be >= 1, got {keep_houses}")
         self.houses = {h.id: h for h in houses}
+        self._house_index = {house_id: i for i, house_id in enumerate(self.houses)}
         missing = sorted({ep.scene_id for ep in episodes} - set(self.houses))
         if missing:
             raise ValueError(f"ObjectNavTaskEnv: episodes in scenes not among the houses given: {', '.join(missing[:5])}")
@@ -152,4 +153,4 @@ class ObjectNavTaskEnv(gymnasium.Env):
 
     def _info(self, info: dict) -> dict:
         return {**info, "episode_index": self.episode_index,
-                "house_index": list(self.houses).index(self.episodes[self.episode_index].scene_id)}
+                "house_index": self._house_index[self.episodes[self.episode_index].scene_id]}
